@@ -1,0 +1,14 @@
+"""The paper's continuum theory of the sheared layer under a spring-pulled plate.
+
+Modules, one equation family each:
+
+* :mod:`continuum.parameters` – the physical parameters and the noise.
+* :mod:`continuum.order_parameter` – Eq. 2 (the Ginzburg-Landau equation) and its grid.
+* :mod:`continuum.plate` – Eqs. 1, 3–6 (plate, spring, constitutive relation, stick/slip).
+* :mod:`continuum.pde` – the implicit solver of Eqs. 1–6.
+* :mod:`continuum.reduced` – the reduced front model, Eqs. 1 and 9.
+* :mod:`continuum.analytic` – closed forms: C0, C1, sigma_slip, Eq. 10, growth rates.
+* :mod:`continuum.sliding` – steady sliding and its linear stability (Fig. 1).
+* :mod:`continuum.stuck_state` – linear stability of the stuck state rho = 1.
+* :mod:`continuum.recording` – collects a run into the common run format.
+"""

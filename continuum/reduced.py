@@ -1,0 +1,256 @@
+r"""The reduced front model: the plate (Eq. 1) and the depth xi of the fluidised layer (Eq. 9).
+
+The layer is a front of the form of Eq. 8 at depth xi(t), fluid (rho = rho_1) above it. Its
+motion follows from the solvability condition of Eq. 7 (see :mod:`continuum.analytic`):
+
+.. math::
+
+    \dot\xi = C_0\sigma^2(1 - 2\xi/m) - C_1 \qquad (\xi \ge \xi_c,\ \text{Eq. 9})
+
+and, for a layer thinner than the cut-off xi_c, where a front does not exist yet, by the
+growth of the most unstable linear perturbation of the solid,
+
+.. math::
+
+    \dot\xi = \lambda(\sigma)\,\xi + \nu, \qquad
+    \lambda = [\rho_*^2 A(\sigma^2/m^2 - \delta_*^2) - (1-\rho_*)^2]/\epsilon \quad (\xi < \xi_c).
+
+nu is the noise: the mean rate rate/2 at which the paper's noise lowers rho, so that xi in
+the linear regime is the solid's deficit 1 - rho (its floor nu/|lambda| equals the PDE's
+floor eps (rate/2)/f'(1)). Without noise xi stays at 0 and the plate never slips, as in the
+PDE. xi is continuous at xi_c.
+
+The stress follows from Eq. 4 with the front profile: the fluid layer of depth xi carries
+int (1-rho)^q dy = (1-rho_1)^q xi, so
+
+.. math::
+
+    \sigma = -\mu_f V / ((1-\rho_1)^q\,\xi),
+
+not the printed sigma = -mu_f V [(1-rho_1) xi]^{-q}, whose exponent on xi does not follow from
+Eq. 4 (tested in ``tests/continuum/test_analytic.py``). Stick and slip and their switch at
+V_tr are as in the PDE (:mod:`continuum.plate`): in stick sigma = -kappa Delta and V from the
+same relation.
+
+The state vector is ``[Delta, V, z, sigma]`` with z = ln xi in the linear regime (where xi
+grows or decays exponentially) and z = xi at the front (where xi changes at a bounded
+rate); the mode is (phase, regime) with regime 0 linear, 1 front.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from continuum.analytic import fluid_root_equal_spacing, front_constants
+from continuum.bdf2 import StepControl, StepFailure, integrate
+from continuum.parameters import ContinuumParameters, Noise
+from continuum.plate import SLIP, STICK, phase_after_switch, switch_value
+from continuum.recording import Recorder
+from stickslip.runformat import Run
+from stickslip.validation import in_range, positive, raise_problems
+
+LINEAR, FRONT = 0, 1
+DEFAULT_XI_C = 1e-2
+DEFAULT_CONTROL = StepControl(rtol=1e-4, h_max=50.0)
+
+
+class ReducedFrontModel:
+    """Eqs. 1 and 9 as an implicit system for :func:`continuum.bdf2.integrate`.
+
+    Parameters
+    ----------
+    params : ContinuumParameters
+        The physics (the GL parameters enter through C0, C1 and lambda).
+    noise_rate : float
+        The PDE's noise rate; nu = noise_rate / 2 feeds the linear regime.
+    xi_c : float
+        Cut-off between the linear regime and the front (units d_p).
+    """
+
+    def __init__(self, params: ContinuumParameters, noise_rate: float, xi_c: float = DEFAULT_XI_C):
+        raise_problems([in_range("xi_c", xi_c, 0.0, params.m / 4, low_open=True)])
+        self.p = params
+        self.nu = 0.5 * noise_rate
+        self.xi_c = xi_c
+        self.log_xi_c = math.log(xi_c)
+        self.C0, self.C1 = front_constants(params)
+        rho1 = fluid_root_equal_spacing(params)
+        self.fluidity = (1.0 - rho1) ** params.q  # int (1-rho)^q dy per unit depth of fluid
+        self._lam_a = params.rho_star**2 * params.A / params.eps
+        self._lam_b = (params.rho_star**2 * params.A * params.delta_star**2
+                       + (1 - params.rho_star) ** 2) / params.eps  # fmt: skip
+        self._scale = np.array([1e-2 * params.m / params.kappa, params.V_tr, 1.0])
+
+    def growth_rate(self, sigma: float) -> float:
+        """lambda(sigma), the paper's growth rate of small perturbations of rho = 1."""
+        return self._lam_a * (sigma / self.p.m) ** 2 - self._lam_b
+
+    def initial_state(self) -> tuple[np.ndarray, tuple[int, int]]:
+        """Unloaded spring, plate at rest, xi at its noise floor nu/|lambda(0)|."""
+        floor = max(self.nu / -self.growth_rate(0.0), 1e-300)
+        mode = (STICK, LINEAR if floor < self.xi_c else FRONT)
+        z = math.log(floor) if mode[1] == LINEAR else floor
+        return np.array([0.0, 0.0, z, 0.0]), mode
+
+    def depth(self, z: float, regime: int) -> float:
+        """xi from the state variable z (ln xi in the linear regime, xi at the front)."""
+        return math.exp(z) if regime == LINEAR else z
+
+    def _rate(self, z: float, sigma: float, regime: int):
+        """dz/dt and its partial derivatives d/dz, d/dsigma; also xi and dxi/dz."""
+        if regime == LINEAR:
+            xi = math.exp(z)
+            nu_over = self.nu / xi
+            lam = self.growth_rate(sigma)
+            return lam + nu_over, -nu_over, 2.0 * self._lam_a * sigma / self.p.m**2, xi, xi
+        taper = 1.0 - 2.0 * z / self.p.m
+        c0s = self.C0 * sigma
+        return (
+            c0s * sigma * taper - self.C1,
+            -2.0 * c0s * sigma / self.p.m,
+            2.0 * c0s * taper,
+            z,
+            1.0,
+        )
+
+    def solve(
+        self, h: float, beta: float, history: np.ndarray, guess: np.ndarray, mode, forcing
+    ) -> np.ndarray:
+        p = self.p
+        phase, regime = mode
+        H_D, H_V, H_z = float(history[0]), float(history[1]), float(history[2])
+        Delta, V, z = float(guess[0]), float(guess[1]), float(guess[2])
+        bh = beta * h
+        kappa, mu_f, m = p.kappa, p.mu_f, p.m
+        for _ in range(30):
+            if regime == FRONT and z <= 0.0:
+                break
+            if phase == STICK:
+                sigma = -kappa * Delta
+                G, G_z, G_sigma, xi, xi_z = self._rate(z, sigma, regime)
+                V_Delta = kappa * self.fluidity * xi / mu_f
+                V = V_Delta * Delta
+                r1 = Delta - H_D - bh * (p.V0 - V)
+                r2 = z - H_z - bh * G
+                j11, j12 = 1.0 + bh * V_Delta, bh * V * xi_z / xi
+                j21, j22 = bh * G_sigma * kappa, 1.0 - bh * G_z
+                det = j11 * j22 - j12 * j21
+                dD = (-r1 * j22 + r2 * j12) / det
+                dz = (-r2 * j11 + r1 * j21) / det
+                dV = 0.0
+            else:
+                xi = self.depth(z, regime)
+                sigma_V = -mu_f / (self.fluidity * xi)
+                sigma = sigma_V * V
+                G, G_z, G_sigma, xi, xi_z = self._rate(z, sigma, regime)
+                sigma_z = -sigma * xi_z / xi
+                r1 = Delta - H_D - bh * (p.V0 - V)
+                r2 = m * (V - H_V) - bh * (sigma + kappa * Delta)
+                r3 = z - H_z - bh * G
+                # Jacobian rows (Delta, V, z); row 1 is [1, bh, 0]: eliminate dDelta
+                a21, a22, a23 = -bh * kappa, m - bh * sigma_V, -bh * sigma_z
+                a32, a33 = -bh * G_sigma * sigma_V, 1.0 - bh * (G_z + G_sigma * sigma_z)
+                b22 = a22 - a21 * bh
+                c2 = -r2 + a21 * r1
+                det = b22 * a33 - a23 * a32
+                dV = (c2 * a33 + a23 * r3) / det
+                dz = (-b22 * r3 - a32 * c2) / det
+                dD = -r1 - bh * dV
+            Delta += dD
+            V += dV
+            z += dz
+            if not math.isfinite(Delta + V + z):
+                break
+            if (
+                abs(dD) <= 1e-12 * (1 + abs(Delta))
+                and abs(dz) <= 1e-10 * (1 + abs(z))
+                and abs(dV) <= 1e-12 * p.V_tr
+            ):
+                xi = self.depth(z, regime)
+                if phase == STICK:
+                    sigma = -kappa * Delta
+                    V = kappa * Delta * self.fluidity * xi / mu_f
+                else:
+                    sigma = -mu_f * V / (self.fluidity * xi)
+                return np.array([Delta, V, z, sigma])
+        raise StepFailure(f"Newton did not converge (h={h:g})")
+
+    def switch_values(self, y: np.ndarray, mode):
+        return (switch_value(y[1], self.p.V_tr), self.depth(y[2], mode[1]) - self.xi_c)
+
+    def mode_after(self, mode, k: int):
+        phase, regime = mode
+        if k == 0:
+            return (phase_after_switch(phase), regime)
+        return (phase, FRONT if regime == LINEAR else LINEAR)
+
+    def enter(self, old_mode, new_mode, y: np.ndarray) -> np.ndarray:
+        """Re-express the state for ``new_mode``: z = ln xi (linear) or xi (front)."""
+        if old_mode[1] == new_mode[1]:
+            return y
+        out = y.copy()
+        out[2] = math.exp(y[2]) if new_mode[1] == FRONT else math.log(y[2])
+        return out
+
+    def error_observables(self, y: np.ndarray, mode):
+        if mode[0] == STICK:
+            return y[[0, 2]], self._scale[[0, 2]]
+        return y[:3], self._scale
+
+    def max_step(self, mode) -> float:
+        return math.inf
+
+
+def run_reduced(
+    params: ContinuumParameters,
+    noise: Noise,
+    *,
+    t_end: float,
+    xi_c: float = DEFAULT_XI_C,
+    control: StepControl = DEFAULT_CONTROL,
+    seed: int | None = None,
+    progress=None,
+) -> Run:
+    """Integrate the reduced model (Eqs. 1, 9) from the unloaded, stuck state to t_end.
+
+    The model is deterministic (the noise enters as its mean rate); ``seed`` is only stored.
+    The series carry ``xi`` as an extra.
+    """
+    raise_problems([positive("t_end", t_end)])
+    system = ReducedFrontModel(params, noise.rate, xi_c)
+    recorder = Recorder(None, 1.0, extra=("xi",))
+
+    def record(t: float, y: np.ndarray, mode) -> None:
+        recorder.add_point(t, y[0], y[1], y[3], mode[0], system.depth(y[2], mode[1]))
+
+    y0, mode = system.initial_state()
+    record(0.0, y0, mode)
+    wall = time.perf_counter()
+    _, _, _, stats = integrate(system, y0, mode, 0.0, t_end, control, record, progress=progress)
+    wall = time.perf_counter() - wall
+    return recorder.to_run(
+        model="reduced",
+        parameters={
+            **params.as_dict(),
+            **noise.as_dict(),
+            "xi_c": xi_c,
+            "t_end": t_end,
+            **control.as_dict(),
+        },
+        seed=seed,
+        V0=params.V0,
+        kappa=params.kappa,
+        wall_time=wall,
+        extra_attrs={
+            "n_steps": stats.steps,
+            "n_rejected": stats.rejected,
+            "C0": system.C0,
+            "C1": system.C1,
+        },
+    )
+
+
+__all__ = ["ReducedFrontModel", "run_reduced", "SLIP", "STICK"]

@@ -1,0 +1,321 @@
+"""The ``stickslip`` command: one entry point for every model and analysis.
+
+Subcommands: ``constants``, ``continuum``, ``sliding``, ``analyze``. Every parameter is checked
+before any work starts; a bad one ends the command with exit status 2 and a one-line message
+per problem naming the parameter, its value and its valid range.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from stickslip.validation import ParameterError
+
+PHYSICS = {
+    # option: (attribute, help)
+    "--m": ("m", "plate mass per unit length m = M/Lx, Eq. 1 [m_p/d_p]"),
+    "--kappa": ("kappa", "spring constant per unit length kappa = K/Lx, Eq. 1 [m_p g/d_p^2]"),
+    "--V0": ("V0", "pulling speed, Eq. 1 [sqrt(g d_p)]"),
+    "--eps": ("eps", "relaxation time epsilon of Eq. 2 [sqrt(d_p/g)]"),
+    "--D": ("D", "diffusion constant D of Eq. 2 [d_p^2]"),
+    "--A": ("A", "A of Eq. 2"),
+    "--rho-star": ("rho_star", "rho_* of Eq. 2"),
+    "--delta-star": ("delta_star", "delta_* of Eq. 2"),
+    "--mu-f": ("mu_f", "viscosity coefficient mu_f of Eq. 3 [m_p sqrt(g/d_p)]"),
+    "--q": ("q", "exponent q of Eq. 3"),
+    "--V-tr": ("V_tr", "stick/slip switch velocity V_tr [sqrt(g d_p)]"),
+    "--Ly": ("Ly", "depth of the modelled layer, y in [-Ly, 0] [d_p]"),
+}
+
+
+def _add_physics(parser: argparse.ArgumentParser) -> None:
+    from continuum.parameters import ContinuumParameters
+
+    defaults = ContinuumParameters()
+    group = parser.add_argument_group("physics (defaults: the paper's)")
+    for option, (attr, text) in PHYSICS.items():
+        group.add_argument(
+            option,
+            dest=attr,
+            type=float,
+            default=getattr(defaults, attr),
+            help=f"{text} (default {getattr(defaults, attr):g})",
+        )
+
+
+def _physics(args: argparse.Namespace):
+    from continuum.parameters import ContinuumParameters
+
+    return ContinuumParameters(**{attr: getattr(args, attr) for attr, _ in PHYSICS.values()})
+
+
+def _print_table(rows: dict, stream=sys.stdout) -> None:
+    width = max(len(k) for k in rows)
+    for key, value in rows.items():
+        if isinstance(value, float):
+            value = f"{value:.6g}"
+        stream.write(f"{key:<{width}}  {value}\n")
+
+
+def _json_ready(obj):
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_ready(v) for v in obj]
+    return obj
+
+
+# ---------------------------------------------------------------- constants
+def cmd_constants(args: argparse.Namespace) -> int:
+    from continuum.analytic import summary
+    from continuum.stuck_state import stuck_threshold
+
+    p = _physics(args)
+    rows = summary(p)
+    rows["delta_stuck_threshold"] = stuck_threshold(p)
+    if args.json:
+        print(json.dumps(_json_ready(rows), indent=2))
+    else:
+        _print_table(rows)
+    return 0
+
+
+# ---------------------------------------------------------------- continuum
+def _noise_and_control(args: argparse.Namespace):
+    """The noise rate and the step control the noise options ask for (see README)."""
+    from continuum.bdf2 import StepControl
+    from continuum.parameters import NOISE_REFERENCE_DT, PAPER_NOISE, Noise
+
+    if args.noise is not None and args.noise_rate is not None:
+        raise ParameterError(["give --noise or --noise-rate, not both"])
+    if args.noise is not None:
+        dt = args.dt if args.dt is not None else NOISE_REFERENCE_DT
+        noise = Noise.from_per_step(args.noise, dt)
+        fixed = dt if args.model == "pde" or args.dt is not None else None
+    else:
+        if args.noise_rate is not None:
+            noise = Noise(rate=args.noise_rate)
+        else:
+            noise = Noise.from_per_step(PAPER_NOISE, NOISE_REFERENCE_DT)
+        fixed = args.dt
+    if fixed is not None:
+        return noise, StepControl(dt=fixed)
+    if args.model == "pde":
+        from continuum.pde import DEFAULT_CONTROL
+    else:
+        from continuum.reduced import DEFAULT_CONTROL
+    rtol = DEFAULT_CONTROL.rtol if args.rtol is None else args.rtol
+    return noise, StepControl(rtol=rtol, h_max=DEFAULT_CONTROL.h_max)
+
+
+def cmd_continuum(args: argparse.Namespace) -> int:
+    from stickslip.progress import Progress
+    from stickslip.runformat import write_run
+    from stickslip.validation import in_range, one_of, positive, raise_problems
+
+    raise_problems(
+        [
+            one_of("model", args.model, ("pde", "reduced")),
+            positive("t_end", args.t_end),
+            in_range("seed", args.seed, 0, 2**63),
+        ]
+    )
+    p = _physics(args)
+    noise, control = _noise_and_control(args)
+    out = Path(args.out)
+    if out.is_dir():
+        raise ParameterError([f"out = {str(out)!r} is a folder; give a file name (RUN.h5)"])
+    progress = None if args.quiet else Progress(args.model)
+    if args.model == "pde":
+        from continuum.pde import DEFAULT_DY, run_pde
+
+        dy = DEFAULT_DY if args.dy is None else args.dy
+        from stickslip.validation import in_range as _r
+
+        raise_problems(
+            [
+                _r("dy", dy, 0.0, p.Ly / 4, low_open=True),
+                positive("profile_interval", args.profile_interval),
+            ]
+        )
+        run = run_pde(
+            p,
+            noise,
+            t_end=args.t_end,
+            dy=dy,
+            control=control,
+            seed=args.seed,
+            profile_interval=args.profile_interval,
+            progress=progress,
+        )
+    else:
+        from continuum.reduced import DEFAULT_XI_C, run_reduced
+
+        xi_c = DEFAULT_XI_C if args.xi_c is None else args.xi_c
+        run = run_reduced(
+            p,
+            noise,
+            t_end=args.t_end,
+            xi_c=xi_c,
+            control=control,
+            seed=args.seed,
+            progress=progress,
+        )
+    if progress is not None:
+        progress.done()
+    run.attrs["command"] = " ".join(["stickslip", *sys.argv[1:]])
+    write_run(out, run)
+    if not args.quiet:
+        print(
+            f"wrote {out} ({run.model}, {len(run.series.t)} samples, t_end = {args.t_end:g}, "
+            f"{run.wall_time_s:.2f} s)"
+        )
+    return 0
+
+
+# ---------------------------------------------------------------- sliding
+def cmd_sliding(args: argparse.Namespace) -> int:
+    from continuum.sliding import leading_eigenvalue, stability_threshold, steady_sliding
+
+    p = _physics(args)
+    state = steady_sliding(p, args.dy)
+    lam = leading_eigenvalue(p, state)
+    rows = {
+        "V0": p.V0,
+        "stress_ratio": state.stress_ratio,
+        "sigma": state.sigma,
+        "rho_surface": float(state.rho[0]),
+        "leading_eigenvalue_real": lam.real,
+        "leading_eigenvalue_imag": lam.imag,
+        "stable": bool(lam.real < 0),
+    }
+    if args.threshold:
+        rows["V0_stable_above"] = stability_threshold(p, dy=args.dy)
+    if args.json:
+        print(json.dumps(_json_ready(rows), indent=2))
+    else:
+        _print_table(rows)
+    return 0
+
+
+# ---------------------------------------------------------------- analyze
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from analysis import load_run
+    from analysis.slips import slip_statistics
+
+    run = load_run(args.run)
+    stats = slip_statistics(
+        run, v_on=args.v_on, v_off=args.v_off, min_duration=args.min_duration, skip=args.skip
+    )
+    if args.json:
+        print(json.dumps(_json_ready(stats), indent=2))
+    else:
+        rows = {k: v for k, v in stats.items() if k not in ("first_slip", "window")}
+        rows["window"] = "{:.6g} .. {:.6g}".format(*stats["window"])
+        _print_table(rows)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="stickslip",
+        description="Stick-slip friction of a sheared granular layer under a spring-pulled "
+        "plate: continuum theory, reduced model, MD, and their comparison.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("constants", help="the theory's constants (C0, C1, sigma_slip, thresholds)")
+    _add_physics(c)
+    c.add_argument("--json", action="store_true", help="print JSON")
+    c.set_defaults(func=cmd_constants)
+
+    r = sub.add_parser("continuum", help="run the continuum PDE (Eqs. 1-6) or the reduced model")
+    r.add_argument("--model", default="pde", help="pde (Eqs. 1-6) or reduced (Eqs. 1, 9)")
+    _add_physics(r)
+    noise = r.add_argument_group("noise (default: the paper's xi = 1e-6 per step of dt = 0.01)")
+    noise.add_argument(
+        "--noise",
+        type=float,
+        default=None,
+        help="xi: the most subtracted from rho per node and step; fixed steps of --dt",
+    )
+    noise.add_argument(
+        "--noise-rate",
+        type=float,
+        default=None,
+        help="xi/dt per unit time [1/sqrt(d_p/g)]; adaptive steps unless --dt",
+    )
+    num = r.add_argument_group("numerics")
+    num.add_argument(
+        "--t-end", type=float, default=500.0, help="end time [sqrt(d_p/g)] (default 500)"
+    )
+    num.add_argument("--dt", type=float, default=None, help="fixed time step (default: adaptive)")
+    num.add_argument(
+        "--rtol", type=float, default=None, help="adaptive steps: relative local error"
+    )
+    num.add_argument("--dy", type=float, default=None, help="PDE grid spacing [d_p] (default 0.1)")
+    num.add_argument(
+        "--xi-c",
+        type=float,
+        default=None,
+        help="reduced model: linear-growth/front cut-off [d_p] (default 0.01)",
+    )
+    num.add_argument(
+        "--profile-interval",
+        type=float,
+        default=0.5,
+        help="PDE: time between stored profiles (default 0.5)",
+    )
+    r.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    r.add_argument("--out", required=True, help="run file to write (HDF5)")
+    r.add_argument("--quiet", action="store_true", help="no progress or summary line")
+    r.set_defaults(func=cmd_continuum)
+
+    s = sub.add_parser("sliding", help="steady sliding state at V0 and its linear stability")
+    _add_physics(s)
+    s.add_argument("--dy", type=float, default=0.1, help="grid spacing [d_p]")
+    s.add_argument(
+        "--threshold", action="store_true", help="also find the V0 where sliding turns stable"
+    )
+    s.add_argument("--json", action="store_true", help="print JSON")
+    s.set_defaults(func=cmd_sliding)
+
+    a = sub.add_parser("analyze", help="slip statistics of a run file")
+    a.add_argument("run", help="run file (HDF5)")
+    a.add_argument("--json", action="store_true", help="print one JSON object")
+    a.add_argument(
+        "--v-on", type=float, default=None, help="slip starts at V >= v_on (default V_tr)"
+    )
+    a.add_argument(
+        "--v-off", type=float, default=None, help="slip ends at V < v_off (default v_on)"
+    )
+    a.add_argument("--min-duration", type=float, default=0.0, help="drop slips shorter than this")
+    a.add_argument("--skip", type=int, default=1, help="slips left out at the start (default 1)")
+    a.set_defaults(func=cmd_analyze)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from stickslip.runformat import RunFileError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ParameterError, RunFileError) as err:
+        for line in str(err).splitlines():
+            print(f"stickslip {args.command}: error: {line}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"stickslip {args.command}: interrupted; no file written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
