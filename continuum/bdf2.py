@@ -18,6 +18,11 @@ A system provides:
 
 ``solve(h, beta, history, guess, mode, forcing) -> y``
     Newton solve of one step (raise :class:`StepFailure` if it fails).
+``combine(y1, c, y0) -> y``
+    y1 + c (y0 - y1) in the system's own vector type (a numpy array for the PDE, a tuple of
+    floats for the three-variable reduced model, where numpy's per-call cost would dominate).
+    Written so that a constant state stays exactly constant: the stuck state rho = 1 is an
+    unstable fixed point, and round-off in the history would seed it like noise.
 ``switch_values(y, mode) -> sequence``
     One value per possible switch, each changing sign when that switch is crossed.
 ``mode_after(mode, k) -> mode``
@@ -25,7 +30,7 @@ A system provides:
 ``enter(old_mode, new_mode, y) -> y``
     The state re-expressed in the variables of the new mode (often ``y`` itself).
 ``error_observables(y, mode) -> (values, reference scales)``
-    What the error estimate watches.
+    What the error estimate watches (tuples of floats).
 ``max_step(mode) -> float``
     An extra limit on the next step (``inf`` if none); called after each accepted step.
 """
@@ -35,8 +40,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-
-import numpy as np
 
 from stickslip.validation import in_range, raise_problems
 
@@ -97,6 +100,9 @@ class StepControl:
         return {"dt": self.dt, "rtol": None, "h_max": None}
 
 
+SAFETY = 0.8  # adaptive steps aim at this fraction of the tolerance
+
+
 @dataclass
 class Stats:
     steps: int = 0
@@ -106,16 +112,19 @@ class Stats:
 
 def integrate(
     system,
-    y0: np.ndarray,
+    y0,
     mode,
     t0: float,
     t_end: float,
     control: StepControl,
-    record: Callable[[float, np.ndarray, object], None],
-    forcing: Callable[[float], np.ndarray | None] = lambda h: None,
+    record: Callable[[float, object, object], None],
+    forcing: Callable[[float], object] = lambda h: None,
     progress: Callable[[float, float], None] | None = None,
-) -> tuple[float, np.ndarray, object, Stats]:
+) -> tuple[float, object, object, Stats]:
     """Step ``system`` from (t0, y0, mode) to t_end, calling ``record(t, y, mode)`` per step.
+
+    ``mode`` in ``record`` is the one the step was taken in: a step that ends on a switch is
+    recorded in the old mode, and the next step starts in the new one.
 
     ``forcing(h)`` gives the forcing increment of a step of length h (the noise); a step
     that is retried shorter reuses it, scaled.
@@ -126,6 +135,7 @@ def integrate(
     ts, ys = [t0], [y0]  # accepted points since the last switch, newest last
     h = control.h_restart if control.adaptive else control.dt
     t, y = t0, y0
+    rejected_last = False
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         h = min(h, t_end - t)
         if control.adaptive:
@@ -138,10 +148,12 @@ def integrate(
                 raise
             stats.rejected += 1
             h *= 0.25
+            rejected_last = True
             continue
         if err is not None and err > 1.0:
             stats.rejected += 1
-            h *= max(0.2, 0.9 * err ** (-1.0 / 3.0))
+            h *= max(0.2, SAFETY * err ** (-1.0 / 3.0))
+            rejected_last = True
             continue
         stats.steps += 1
         t += h_taken
@@ -152,12 +164,15 @@ def integrate(
         else:
             ts, ys = (ts + [t])[-4:], (ys + [y_new])[-4:]
             if control.adaptive:
-                grow = 2.0 if not err else min(2.0, 0.9 * err ** (-1.0 / 3.0))
+                # after a rejection, do not grow at once (avoids reject/accept cycles)
+                cap = 1.0 if rejected_last else 2.0
+                grow = cap if not err else min(cap, SAFETY * err ** (-1.0 / 3.0))
                 h = min(control.h_max, h_taken * max(grow, 0.2))
             else:
                 h = control.dt
+        rejected_last = False
+        record(t, y_new, mode)  # the mode the step was taken in; a switch applies after it
         y, mode = y_new, new_mode
-        record(t, y, mode)
         if progress is not None and stats.steps % 1000 == 0:
             progress(t, t_end)
     return t, y, mode, stats
@@ -169,9 +184,14 @@ def _solve(system, ts, ys, h, push, mode):
     h_prev = ts[-1] - ts[-2]
     a1, a2, beta = bdf_coefficients(h, h_prev)
     y1, y0 = ys[-1], ys[-2]
-    history = a1 * y1 + a2 * y0
-    guess = y1 + (h / h_prev) * (y1 - y0)
+    w = h / h_prev
+    history = system.combine(y1, a2, y0)  # a1 y1 + a2 y0, as a1 + a2 = 1
+    guess = system.combine(y1, -w, y0)  # linear extrapolation
     return system.solve(h, beta, history, guess, mode, push)
+
+
+def _sign(x: float) -> int:
+    return (x > 0) - (x < 0)
 
 
 def _step(system, ts, ys, h, push, mode, control):
@@ -180,13 +200,13 @@ def _step(system, ts, ys, h, push, mode, control):
     err = _error(system, ts, ys, h, y_new, mode, control) if control.adaptive else None
     if err is not None and err > 1.0:
         return y_new, h, err, mode
-    g0 = np.asarray(system.switch_values(ys[-1], mode), dtype=float)
-    g1 = np.asarray(system.switch_values(y_new, mode), dtype=float)
-    crossed = np.flatnonzero(np.sign(g1) != np.sign(g0))
-    if crossed.size == 0:
+    g0 = system.switch_values(ys[-1], mode)
+    g1 = system.switch_values(y_new, mode)
+    crossed = [k for k in range(len(g0)) if _sign(g1[k]) != _sign(g0[k])]
+    if not crossed:
         return y_new, h, err, mode
     # The first switch crossed (by linear interpolation), then regula falsi on the fraction.
-    k = int(crossed[np.argmin(g0[crossed] / (g0[crossed] - g1[crossed]))])
+    k = min(crossed, key=lambda i: g0[i] / (g0[i] - g1[i]))
     lo, g_lo, hi, g_hi = 0.0, g0[k], 1.0, g1[k]
     best, best_theta = y_new, 1.0
     for _ in range(40):
@@ -198,8 +218,8 @@ def _step(system, ts, ys, h, push, mode, control):
         except StepFailure:
             hi = theta  # no solution this far: the crossing lies closer
             continue
-        g = float(system.switch_values(trial, mode)[k])
-        if np.sign(g) == np.sign(g_hi):
+        g = system.switch_values(trial, mode)[k]
+        if _sign(g) == _sign(g_hi):
             hi, g_hi, best, best_theta = theta, g, trial, theta
         else:
             lo, g_lo = theta, g
@@ -210,20 +230,30 @@ def _step(system, ts, ys, h, push, mode, control):
 
 
 def _error(system, ts, ys, h, y_new, mode, control) -> float | None:
-    """Local error estimate of the step, scaled so that 1 is the tolerance."""
+    """Local error estimate of the step, scaled so that 1 is the tolerance.
+
+    From the last divided difference of the watched observables over the step's points:
+    the third for BDF2 (LTE = (a1 h^3 + a2 (h + h_prev)^3) [y_{n+1}, .., y_{n-2}]), the
+    second (h^2 [y_{n+1}, y_n, y_{n-1}]) while fewer than four points exist.
+    """
     if len(ts) < 2:
         return None
-    pts_t = np.array(ts[-3:] + [ts[-1] + h])
-    obs = [system.error_observables(v, mode)[0] for v in ys[-3:]]
+    t = ts[-3:] + [ts[-1] + h]
     values, ref = system.error_observables(y_new, mode)
-    dd = np.array(obs + [values], dtype=float)
-    n = len(pts_t)
+    dd = [list(system.error_observables(v, mode)[0]) for v in ys[-3:]] + [list(values)]
+    n = len(t)
     for k in range(1, n):
-        dd[k:] = (dd[k:] - dd[k - 1 : -1]) / (pts_t[k:] - pts_t[: n - k])[:, None]
+        for i in range(n - 1, k - 1, -1):
+            span = t[i] - t[i - k]
+            dd[i] = [(a - b) / span for a, b in zip(dd[i], dd[i - 1], strict=True)]
     if n == 4:
-        a1, a2, _ = bdf_coefficients(h, pts_t[-2] - pts_t[-3])
-        lte = (a1 * h**3 + a2 * (pts_t[-1] - pts_t[-3]) ** 3) * dd[-1]
+        a1, a2, _ = bdf_coefficients(h, t[-2] - t[-3])
+        factor = a1 * h**3 + a2 * (t[-1] - t[-3]) ** 3
     else:
-        lte = h * h * dd[-1]  # backward-Euler-sized estimate until four points exist
-    scale = control.rtol * (np.abs(values) + ref)
-    return float(np.max(np.abs(lte) / scale)) if math.isfinite(float(np.sum(lte))) else math.inf
+        factor = h * h
+    worst = 0.0
+    for d, v, r in zip(dd[-1], values, ref, strict=True):
+        e = abs(factor * d) / (control.rtol * (abs(v) + r))
+        if not e <= worst:  # also catches nan
+            worst = e if math.isfinite(e) else math.inf
+    return worst

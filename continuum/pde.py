@@ -25,6 +25,11 @@ shorter length, so that the switch does not cost an order of accuracy.
 
 Noise: each step of length h subtracts from every node a value uniform in [0, rate h]
 (:class:`continuum.parameters.Noise`); the same seed gives the same run.
+
+rho is kept <= 1 after each step. Above the solid, Eq. 2 has the root rho_2 > 1 once
+delta > delta_c, and rho = 1 is unstable towards it; the noise only lowers rho, but an
+overshoot of the implicit step (when the layer refreezes) would otherwise grow into that
+unphysical branch.
 """
 
 from __future__ import annotations
@@ -92,7 +97,8 @@ class ImplicitGLPlate:
         self._d_diag = params.D * diag
         self._inv_pressure = 1.0 / (params.m - grid.y)
         self._last_f_rho = reaction_with_derivatives(np.ones(grid.size), 0.0 * grid.y, params)[1]
-        self._scale_slip = np.array([1e-2 * params.m / params.kappa, params.V_tr, 1e-2 * params.m])
+        self._perturbed = True
+        self._scale_slip = (1e-2 * params.m / params.kappa, params.V_tr)
 
     def pack(self, rho: np.ndarray, sigma: float, Delta: float, V: float) -> np.ndarray:
         return np.concatenate([rho, [sigma, Delta, V]])
@@ -163,6 +169,10 @@ class ImplicitGLPlate:
                 and np.abs(drho).max() <= tol
             ):
                 self._last_f_rho = f_rho
+                # rho <= 1: above the solid, Eq. 2 is unstable towards its root rho_2 > 1
+                # once delta > delta_c; an overshoot there is no state of the layer.
+                np.minimum(rho, 1.0, out=rho)
+                self._perturbed = bool(rho.min() < 1.0)
                 return self.pack(rho, sigma, Delta, V)
             if not math.isfinite(sigma + Delta + V):
                 break
@@ -179,8 +189,12 @@ class ImplicitGLPlate:
         _, w, _, _, _ = dstebz(diag, off, 3, 0.0, 0.0, self.n, self.n, 1e-6, "E")
         return float(w[0])
 
+    @staticmethod
+    def combine(y1: np.ndarray, c: float, y0: np.ndarray) -> np.ndarray:
+        return y1 + c * (y0 - y1)
+
     def switch_values(self, y: np.ndarray, phase: int):
-        return (switch_value(y[self.n + 2], self.p.V_tr),)
+        return (switch_value(float(y[self.n + 2]), self.p.V_tr),)
 
     def mode_after(self, phase: int, k: int) -> int:
         return phase_after_switch(phase)
@@ -190,13 +204,16 @@ class ImplicitGLPlate:
 
     def error_observables(self, y: np.ndarray, phase: int):
         n = self.n
+        # sigma (algebraic, sigma = -mu_f V/I) is left out: with strong noise I is rough
         if phase == STICK:
-            return y[n + 1 : n + 2], self._scale_slip[:1]
-        return y[[n + 1, n + 2, n]], self._scale_slip
+            return (y[n + 1],), self._scale_slip[:1]
+        return (y[n + 1], y[n + 2]), self._scale_slip
 
     def max_step(self, phase: int) -> float:
         if phase == SLIP:
             return math.inf
+        if not self._perturbed:
+            return math.inf  # rho = 1 exactly (no noise): nothing can grow
         rate = self.leading_growth_rate()
         return self.growth_step / rate if rate > 0 else math.inf
 
@@ -225,8 +242,8 @@ def run_pde(
     dy : float
         Grid spacing of Eq. 2 (units d_p).
     control : StepControl
-        Fixed or adaptive time steps. Adaptive (the default): the local error of Delta, V and
-        sigma is held to ``rtol`` relative; in stick the growth rule of
+        Fixed or adaptive time steps. Adaptive (the default): the local error of Delta and V
+        is held to ``rtol`` relative; in stick the growth rule of
         :class:`ImplicitGLPlate` (with growth_step = (4.5 rtol)^(1/3), the step at which
         BDF2's error on a growing mode is about rtol) and ``h_max`` bound the step.
     seed : int

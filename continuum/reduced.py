@@ -42,8 +42,6 @@ from __future__ import annotations
 import math
 import time
 
-import numpy as np
-
 from continuum.analytic import fluid_root_equal_spacing, front_constants
 from continuum.bdf2 import StepControl, StepFailure, integrate
 from continuum.parameters import ContinuumParameters, Noise
@@ -82,18 +80,18 @@ class ReducedFrontModel:
         self._lam_a = params.rho_star**2 * params.A / params.eps
         self._lam_b = (params.rho_star**2 * params.A * params.delta_star**2
                        + (1 - params.rho_star) ** 2) / params.eps  # fmt: skip
-        self._scale = np.array([1e-2 * params.m / params.kappa, params.V_tr, 1.0])
+        self._scale = (1e-2 * params.m / params.kappa, params.V_tr, 1.0)
 
     def growth_rate(self, sigma: float) -> float:
         """lambda(sigma), the paper's growth rate of small perturbations of rho = 1."""
         return self._lam_a * (sigma / self.p.m) ** 2 - self._lam_b
 
-    def initial_state(self) -> tuple[np.ndarray, tuple[int, int]]:
+    def initial_state(self) -> tuple[tuple, tuple[int, int]]:
         """Unloaded spring, plate at rest, xi at its noise floor nu/|lambda(0)|."""
         floor = max(self.nu / -self.growth_rate(0.0), 1e-300)
         mode = (STICK, LINEAR if floor < self.xi_c else FRONT)
         z = math.log(floor) if mode[1] == LINEAR else floor
-        return np.array([0.0, 0.0, z, 0.0]), mode
+        return (0.0, 0.0, z, 0.0), mode
 
     def depth(self, z: float, regime: int) -> float:
         """xi from the state variable z (ln xi in the linear regime, xi at the front)."""
@@ -116,13 +114,15 @@ class ReducedFrontModel:
             1.0,
         )
 
-    def solve(
-        self, h: float, beta: float, history: np.ndarray, guess: np.ndarray, mode, forcing
-    ) -> np.ndarray:
+    @staticmethod
+    def combine(y1: tuple, c: float, y0: tuple) -> tuple:
+        return tuple(u + c * (v - u) for u, v in zip(y1, y0, strict=True))
+
+    def solve(self, h: float, beta: float, history: tuple, guess: tuple, mode, forcing) -> tuple:
         p = self.p
         phase, regime = mode
-        H_D, H_V, H_z = float(history[0]), float(history[1]), float(history[2])
-        Delta, V, z = float(guess[0]), float(guess[1]), float(guess[2])
+        H_D, H_V, H_z = history[0], history[1], history[2]
+        Delta, V, z = guess[0], guess[1], guess[2]
         bh = beta * h
         kappa, mu_f, m = p.kappa, p.mu_f, p.m
         for _ in range(30):
@@ -175,10 +175,10 @@ class ReducedFrontModel:
                     V = kappa * Delta * self.fluidity * xi / mu_f
                 else:
                     sigma = -mu_f * V / (self.fluidity * xi)
-                return np.array([Delta, V, z, sigma])
+                return (Delta, V, z, sigma)
         raise StepFailure(f"Newton did not converge (h={h:g})")
 
-    def switch_values(self, y: np.ndarray, mode):
+    def switch_values(self, y: tuple, mode):
         return (switch_value(y[1], self.p.V_tr), self.depth(y[2], mode[1]) - self.xi_c)
 
     def mode_after(self, mode, k: int):
@@ -187,17 +187,16 @@ class ReducedFrontModel:
             return (phase_after_switch(phase), regime)
         return (phase, FRONT if regime == LINEAR else LINEAR)
 
-    def enter(self, old_mode, new_mode, y: np.ndarray) -> np.ndarray:
+    def enter(self, old_mode, new_mode, y: tuple) -> tuple:
         """Re-express the state for ``new_mode``: z = ln xi (linear) or xi (front)."""
         if old_mode[1] == new_mode[1]:
             return y
-        out = y.copy()
-        out[2] = math.exp(y[2]) if new_mode[1] == FRONT else math.log(y[2])
-        return out
+        z = math.exp(y[2]) if new_mode[1] == FRONT else math.log(y[2])
+        return (y[0], y[1], z, y[3])
 
-    def error_observables(self, y: np.ndarray, mode):
+    def error_observables(self, y: tuple, mode):
         if mode[0] == STICK:
-            return y[[0, 2]], self._scale[[0, 2]]
+            return (y[0], y[2]), (self._scale[0], self._scale[2])
         return y[:3], self._scale
 
     def max_step(self, mode) -> float:
@@ -223,7 +222,7 @@ def run_reduced(
     system = ReducedFrontModel(params, noise.rate, xi_c)
     recorder = Recorder(None, 1.0, extra=("xi",))
 
-    def record(t: float, y: np.ndarray, mode) -> None:
+    def record(t: float, y: tuple, mode) -> None:
         recorder.add_point(t, y[0], y[1], y[3], mode[0], system.depth(y[2], mode[1]))
 
     y0, mode = system.initial_state()

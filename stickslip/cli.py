@@ -298,6 +298,9 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--min-duration", type=float, default=0.0, help="drop slips shorter than this")
     a.add_argument("--skip", type=int, default=1, help="slips left out at the start (default 1)")
     a.set_defaults(func=cmd_analyze)
+    from orchestrate.cli import add_subcommands
+
+    add_subcommands(sub)
     return parser
 
 
