@@ -136,6 +136,7 @@ def integrate(
     h = control.h_restart if control.adaptive else control.dt
     t, y = t0, y0
     rejected_last = False
+    quick = 0  # switches in a row after steps of almost no length
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         h = min(h, t_end - t)
         if control.adaptive:
@@ -157,8 +158,13 @@ def integrate(
             continue
         stats.steps += 1
         t += h_taken
+        record(t, y_new, mode)  # the mode the step was taken in; a switch applies after it
         if new_mode != mode:
             stats.switches += 1
+            quick = quick + 1 if h_taken < 1e-9 * max(1.0, abs(t)) else 0
+            if quick > 100:
+                raise StepFailure(f"the switches chatter at t = {t:g} (mode {mode})")
+            y_new = system.enter(mode, new_mode, y_new)
             ts, ys = [t], [y_new]
             h = control.h_restart if control.adaptive else control.dt
         else:
@@ -171,7 +177,6 @@ def integrate(
             else:
                 h = control.dt
         rejected_last = False
-        record(t, y_new, mode)  # the mode the step was taken in; a switch applies after it
         y, mode = y_new, new_mode
         if progress is not None and stats.steps % 1000 == 0:
             progress(t, t_end)
@@ -225,8 +230,7 @@ def _step(system, ts, ys, h, push, mode, control):
             lo, g_lo = theta, g
         if abs(g_hi) <= 1e-9 * max(1.0, abs(g0[k])) or (hi - lo) * h < 1e-12:
             break
-    new_mode = system.mode_after(mode, k)
-    return system.enter(mode, new_mode, best), best_theta * h, err, new_mode
+    return best, best_theta * h, err, system.mode_after(mode, k)
 
 
 def _error(system, ts, ys, h, y_new, mode, control) -> float | None:

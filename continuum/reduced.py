@@ -69,17 +69,21 @@ class ReducedFrontModel:
     """
 
     def __init__(self, params: ContinuumParameters, noise_rate: float, xi_c: float = DEFAULT_XI_C):
-        raise_problems([in_range("xi_c", xi_c, 0.0, params.m / 4, low_open=True)])
         self.p = params
         self.nu = 0.5 * noise_rate
+        self.C0, self.C1 = front_constants(params)
+        self._lam_a = params.rho_star**2 * params.A / params.eps
+        self._lam_b = (
+            params.rho_star**2 * params.A * params.delta_star**2 + (1 - params.rho_star) ** 2
+        ) / params.eps
+        # Below the slip stress the front shrinks; if the noise floor nu/|lambda| there lay
+        # above xi_c, xi would switch between the two laws without end.
+        floor = self.nu / -self.growth_rate(math.sqrt(self.C1 / self.C0))
+        raise_problems([in_range("xi_c", xi_c, max(10 * floor, 1e-12), params.m / 4)])
         self.xi_c = xi_c
         self.log_xi_c = math.log(xi_c)
-        self.C0, self.C1 = front_constants(params)
         rho1 = fluid_root_equal_spacing(params)
         self.fluidity = (1.0 - rho1) ** params.q  # int (1-rho)^q dy per unit depth of fluid
-        self._lam_a = params.rho_star**2 * params.A / params.eps
-        self._lam_b = (params.rho_star**2 * params.A * params.delta_star**2
-                       + (1 - params.rho_star) ** 2) / params.eps  # fmt: skip
         self._scale = (1e-2 * params.m / params.kappa, params.V_tr, 1.0)
 
     def growth_rate(self, sigma: float) -> float:
@@ -87,10 +91,14 @@ class ReducedFrontModel:
         return self._lam_a * (sigma / self.p.m) ** 2 - self._lam_b
 
     def initial_state(self) -> tuple[tuple, tuple[int, int]]:
-        """Unloaded spring, plate at rest, xi at its noise floor nu/|lambda(0)|."""
-        floor = max(self.nu / -self.growth_rate(0.0), 1e-300)
+        """Unloaded spring, plate at rest, xi at its noise floor nu/|lambda(0)|.
+
+        Without noise xi = 0 exactly, held as z = ln xi = -1e300 (exp gives 0, and no finite
+        growth moves it), so the model freezes as the PDE does.
+        """
+        floor = self.nu / -self.growth_rate(0.0)
         mode = (STICK, LINEAR if floor < self.xi_c else FRONT)
-        z = math.log(floor) if mode[1] == LINEAR else floor
+        z = (math.log(floor) if floor > 0 else -1e300) if mode[1] == LINEAR else floor
         return (0.0, 0.0, z, 0.0), mode
 
     def depth(self, z: float, regime: int) -> float:
@@ -98,12 +106,12 @@ class ReducedFrontModel:
         return math.exp(z) if regime == LINEAR else z
 
     def _rate(self, z: float, sigma: float, regime: int):
-        """dz/dt and its partial derivatives d/dz, d/dsigma; also xi and dxi/dz."""
+        """dz/dt and its partial derivatives d/dz, d/dsigma; also xi and d(ln xi)/dz."""
         if regime == LINEAR:
             xi = math.exp(z)
-            nu_over = self.nu / xi
+            nu_over = self.nu * math.exp(-z) if self.nu else 0.0
             lam = self.growth_rate(sigma)
-            return lam + nu_over, -nu_over, 2.0 * self._lam_a * sigma / self.p.m**2, xi, xi
+            return lam + nu_over, -nu_over, 2.0 * self._lam_a * sigma / self.p.m**2, xi, 1.0
         taper = 1.0 - 2.0 * z / self.p.m
         c0s = self.C0 * sigma
         return (
@@ -111,7 +119,7 @@ class ReducedFrontModel:
             -2.0 * c0s * sigma / self.p.m,
             2.0 * c0s * taper,
             z,
-            1.0,
+            1.0 / z,
         )
 
     @staticmethod
@@ -130,12 +138,12 @@ class ReducedFrontModel:
                 break
             if phase == STICK:
                 sigma = -kappa * Delta
-                G, G_z, G_sigma, xi, xi_z = self._rate(z, sigma, regime)
+                G, G_z, G_sigma, xi, dlnxi = self._rate(z, sigma, regime)
                 V_Delta = kappa * self.fluidity * xi / mu_f
                 V = V_Delta * Delta
                 r1 = Delta - H_D - bh * (p.V0 - V)
                 r2 = z - H_z - bh * G
-                j11, j12 = 1.0 + bh * V_Delta, bh * V * xi_z / xi
+                j11, j12 = 1.0 + bh * V_Delta, bh * V * dlnxi
                 j21, j22 = bh * G_sigma * kappa, 1.0 - bh * G_z
                 det = j11 * j22 - j12 * j21
                 dD = (-r1 * j22 + r2 * j12) / det
@@ -145,8 +153,8 @@ class ReducedFrontModel:
                 xi = self.depth(z, regime)
                 sigma_V = -mu_f / (self.fluidity * xi)
                 sigma = sigma_V * V
-                G, G_z, G_sigma, xi, xi_z = self._rate(z, sigma, regime)
-                sigma_z = -sigma * xi_z / xi
+                G, G_z, G_sigma, xi, dlnxi = self._rate(z, sigma, regime)
+                sigma_z = -sigma * dlnxi
                 r1 = Delta - H_D - bh * (p.V0 - V)
                 r2 = m * (V - H_V) - bh * (sigma + kappa * Delta)
                 r3 = z - H_z - bh * G

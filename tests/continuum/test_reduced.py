@@ -1,0 +1,126 @@
+"""The reduced front model, Eqs. 1 and 9: convergence, the cut-off, extremes."""
+
+import math
+
+import numpy as np
+import pytest
+
+from analysis.slips import detect_slips
+from continuum.analytic import slip_duration
+from continuum.bdf2 import StepControl
+from continuum.parameters import ContinuumParameters, Noise
+from continuum.reduced import run_reduced
+from stickslip.validation import ParameterError
+
+P = ContinuumParameters()
+NOISE = Noise(rate=1e-4)
+
+
+def _observables(run):
+    """(period, onset stress ratio, slip duration, peak V, Delta at re-stick) of slip 2."""
+    first, second, third = detect_slips(run)[:3]
+    return np.array(
+        [
+            third.onset - second.onset,
+            second.onset_stress_ratio,
+            second.duration,
+            second.v_max,
+            second.deflection_min,
+        ]
+    )
+
+
+def test_stick_slip_run_in_the_common_format():
+    run = run_reduced(P, NOISE, t_end=330.0)
+    s = run.series
+    assert run.model == "reduced" and run.profiles is None
+    assert set(s.extra) == {"phase", "xi"}
+    assert np.all(s.extra["xi"] > 0) and s.V.min() >= -1e-12 and s.sigma.max() <= 1e-12
+    np.testing.assert_allclose(s.Delta, P.V0 * s.t - s.x, atol=1e-12)
+    assert run.attrs["C0"] == pytest.approx(12.656, abs=1e-3)
+    # Eq. 10 is this model's slip at constant stress: its duration within 15 %
+    slip = detect_slips(run)[1]
+    inside = (s.t >= slip.onset) & (s.t <= slip.end)
+    sigma_slip = np.trapezoid(np.abs(s.sigma[inside]), s.t[inside]) / slip.duration
+    predicted = slip_duration(slip.onset_stress_ratio * P.m, sigma_slip, P)
+    assert slip.duration == pytest.approx(predicted, rel=0.15)
+
+
+def test_second_order_in_dt():
+    """The reduced model is deterministic: clean BDF2 convergence with fixed steps."""
+    reference = _observables(run_reduced(P, NOISE, t_end=330.0, control=StepControl(dt=0.005)))
+    errors = [
+        np.abs(
+            _observables(run_reduced(P, NOISE, t_end=330.0, control=StepControl(dt=dt))) - reference
+        )
+        for dt in (0.08, 0.04)
+    ]
+    order = np.log2(errors[0] / errors[1])
+    assert np.all((order > 1.7) & (order < 2.5)), order
+
+
+def test_adaptive_steps_meet_their_tolerance():
+    reference = _observables(run_reduced(P, NOISE, t_end=330.0, control=StepControl(dt=0.005)))
+    adaptive = _observables(run_reduced(P, NOISE, t_end=330.0))  # rtol 1e-4
+    np.testing.assert_allclose(adaptive, reference, rtol=1e-2)
+
+
+def test_cut_off_enters_logarithmically():
+    """The paper says the solution does not depend on xi_c as xi_c -> 0. It does, as log xi_c:
+    the linear regime must grow xi from its noise floor to xi_c, like a change of noise."""
+    weak = Noise(rate=1e-8)
+    periods = [
+        _observables(run_reduced(P, weak, t_end=400.0, xi_c=xi_c))[0] for xi_c in (1e-4, 1e-3, 1e-2)
+    ]
+    steps = np.diff(periods)
+    assert np.all(steps > 0.5)  # not converging as xi_c shrinks
+    assert steps[0] == pytest.approx(steps[1], rel=0.3)
+
+
+def test_cut_off_below_the_noise_floor_is_refused():
+    with pytest.raises(ParameterError, match="xi_c"):
+        run_reduced(P, Noise(rate=1e-2), t_end=10.0, xi_c=1e-4)
+
+
+def test_no_noise_no_slip():
+    run = run_reduced(P, Noise(rate=0.0), t_end=400.0)
+    assert detect_slips(run) == []
+    assert run.series.V.max() < 1e-100
+
+
+def test_slow_pulling_creeps():
+    """Below V_tr the model can carry the pull by creep: in stick V = kappa Delta
+    (1 - rho_1)^q xi/mu_f with xi at its noise floor, which grows as lambda -> 0; at
+    V0 = 1e-4 it reaches V = V0 before the layer goes unstable, and the plate creeps on."""
+    p = P.replace(V0=1e-4, kappa=20.0)
+    run = run_reduced(p, NOISE, t_end=4000.0)
+    s = run.series
+    assert detect_slips(run) == []
+    late = s.t > 3000.0
+    np.testing.assert_allclose(s.V[late], p.V0, rtol=0.05)
+    mean = np.trapezoid(s.V[late], s.t[late]) / (s.t[late][-1] - s.t[late][0])
+    assert mean == pytest.approx(p.V0, rel=0.01)
+
+
+@pytest.mark.parametrize(
+    "changes, noise_rate, t_end",
+    [
+        ({"V0": 1e-3}, 1e-4, 3000.0),
+        ({"V0": 1.0}, 1e-4, 300.0),
+        ({"kappa": 50.0}, 1e-4, 100.0),
+        ({"eps": 0.1}, 1e-4, 400.0),
+        ({"eps": 0.005}, 1e-4, 300.0),
+        ({"m": 5.0}, 1e-4, 300.0),
+        ({"m": 100.0}, 1e-4, 1200.0),
+        ({}, 1e-1, 300.0),
+    ],
+)
+def test_extremes_stay_finite(changes, noise_rate, t_end):
+    p = P.replace(**changes)
+    xi_c = 0.1 if noise_rate > 1e-2 else 1e-2
+    run = run_reduced(p, Noise(rate=noise_rate), t_end=t_end, xi_c=xi_c)
+    s = run.series
+    assert all(np.all(np.isfinite(a)) for a in (s.t, s.V, s.sigma, s.Delta, s.extra["xi"]))
+    assert s.V.min() >= -1e-12
+    assert detect_slips(run)
+    assert math.isclose(s.t[-1], t_end)
