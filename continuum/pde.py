@@ -46,6 +46,7 @@ from continuum.parameters import ContinuumParameters, Noise
 from continuum.plate import (
     SLIP,
     STICK,
+    fluidity_integral,
     phase_after_switch,
     solid_deficit,
     switch_value,
@@ -227,6 +228,7 @@ def run_pde(
     control: StepControl = DEFAULT_CONTROL,
     seed: int = 0,
     profile_interval: float = 0.5,
+    initial: tuple[np.ndarray, float, float] | None = None,
     progress=None,
 ) -> Run:
     """Integrate Eqs. 1–6 from the stuck, unloaded state (rho = 1, Delta = V = 0) to t_end.
@@ -250,6 +252,9 @@ def run_pde(
         Seed of the noise.
     profile_interval : float
         Time between stored profiles rho(y), v(y).
+    initial : (rho, Delta, V), optional
+        Start from this state at t = 0 instead (rho on the grid of ``dy``); it starts in
+        slip if V >= V_tr.
     progress : callable, optional
         Called as ``progress(t, t_end)`` from time to time.
 
@@ -276,11 +281,23 @@ def run_pde(
         if recorder.wants_profile(t):
             recorder.add_profile(t, rho, velocity_profile(rho, sigma, grid, params.mu_f, params.q))
 
-    y0 = system.pack(np.ones(grid.size), 0.0, 0.0, 0.0)
-    record(0.0, y0, STICK)
+    if initial is None:
+        y0, phase = system.pack(np.ones(grid.size), 0.0, 0.0, 0.0), STICK
+    else:
+        rho0, Delta0, V0 = initial
+        if np.shape(rho0) != grid.y.shape:
+            raise ValueError(f"initial rho has {np.size(rho0)} nodes, the grid {grid.size}")
+        phase = SLIP if V0 >= params.V_tr else STICK
+        sigma0 = (
+            -params.kappa * Delta0
+            if phase == STICK
+            else -params.mu_f * V0 / max(fluidity_integral(rho0, grid, params.q), 1e-300)
+        )
+        y0 = system.pack(np.minimum(rho0, 1.0), sigma0, Delta0, V0)
+    record(0.0, y0, phase)
     wall = time.perf_counter()
     _, _, _, stats = integrate(
-        system, y0, STICK, 0.0, t_end, control, record,
+        system, y0, phase, 0.0, t_end, control, record,
         forcing=lambda h: rng.random(grid.size) * (noise.rate * h),
         progress=progress,
     )  # fmt: skip

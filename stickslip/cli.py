@@ -53,12 +53,12 @@ def _physics(args: argparse.Namespace):
     return ContinuumParameters(**{attr: getattr(args, attr) for attr, _ in PHYSICS.values()})
 
 
-def _print_table(rows: dict, stream=sys.stdout) -> None:
+def _print_table(rows: dict) -> None:
     width = max(len(k) for k in rows)
     for key, value in rows.items():
         if isinstance(value, float):
             value = f"{value:.6g}"
-        stream.write(f"{key:<{width}}  {value}\n")
+        print(f"{key:<{width}}  {value}")
 
 
 def _json_ready(obj):
