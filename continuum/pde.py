@@ -297,10 +297,16 @@ def run_pde(
     record(0.0, y0, phase)
     wall = time.perf_counter()
     _, _, _, stats = integrate(
-        system, y0, phase, 0.0, t_end, control, record,
+        system,
+        y0,
+        phase,
+        0.0,
+        t_end,
+        control,
+        record,
         forcing=lambda h: rng.random(grid.size) * (noise.rate * h),
         progress=progress,
-    )  # fmt: skip
+    )
     wall = time.perf_counter() - wall
     settings = {
         "dy": grid.dy,

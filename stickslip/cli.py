@@ -136,14 +136,6 @@ def cmd_continuum(args: argparse.Namespace) -> int:
         from continuum.pde import DEFAULT_DY, run_pde
 
         dy = DEFAULT_DY if args.dy is None else args.dy
-        from stickslip.validation import in_range as _r
-
-        raise_problems(
-            [
-                _r("dy", dy, 0.0, p.Ly / 4, low_open=True),
-                positive("profile_interval", args.profile_interval),
-            ]
-        )
         run = run_pde(
             p,
             noise,

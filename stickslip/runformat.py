@@ -234,9 +234,17 @@ def read_run(path: str | os.PathLike) -> Run:
                 prof = h5["profiles"]
                 profiles = Profiles(**{n: prof[n][()] for n in PROFILE_FIELDS})
             known = {
-                "format", "schema_version", "model", "seed", "package_version", "git_commit",
-                "created", "wall_time_s", "complete", "parameters_json",
-            }  # fmt: skip
+                "format",
+                "schema_version",
+                "model",
+                "seed",
+                "package_version",
+                "git_commit",
+                "created",
+                "wall_time_s",
+                "complete",
+                "parameters_json",
+            }
             seed = _attr(h5, "seed", -1)
             return Run(
                 model=_attr(h5, "model"),

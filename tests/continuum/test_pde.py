@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from analysis.slips import detect_slips
+from analysis.slips import detect_slips, slip_statistics
 from continuum.analytic import slip_duration
 from continuum.bdf2 import StepControl
 from continuum.order_parameter import fluid_roots
@@ -156,3 +156,15 @@ def test_extremes_stay_finite_and_physical(changes, noise_rate, t_end):
     assert rho.max() <= 1.0 + 1e-6
     assert rho.min() >= rho_floor - 1e-3 - 10 * p.eps * noise_rate
     assert detect_slips(run), "every extreme case reaches a slip within its t_end"
+
+
+def test_period_falls_logarithmically_with_noise_at_fast_pulling():
+    """Fig. 1 inset a (V0 = 0.2): equal drops of the period per decade of xi."""
+    p = P.replace(V0=0.2, kappa=10.0)
+    periods = []
+    for xi in (1e-8, 1e-6, 1e-4):
+        run = run_pde(p, Noise.from_per_step(xi, 0.01), t_end=120.0)
+        periods.append(slip_statistics(run)["period_mean"])
+    drops = -np.diff(periods)
+    assert np.all(drops > 0.3)  # per two decades; the period is ~10
+    assert drops[0] == pytest.approx(drops[1], rel=0.2)
