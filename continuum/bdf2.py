@@ -110,6 +110,24 @@ class Stats:
     switches: int = 0
 
 
+class _History:
+    """Accepted points since the last switch (newest last, at most four), with their
+    watched observables and switch values, so each is computed once."""
+
+    def __init__(self, system, t: float, y, mode):
+        self.ts, self.ys = [t], [y]
+        self.obs = [system.error_observables(y, mode)[0]]
+        self.switch = system.switch_values(y, mode)
+
+    def push(self, t: float, y, obs, switch) -> None:
+        self.ts, self.ys, self.obs = (
+            (self.ts + [t])[-4:],
+            (self.ys + [y])[-4:],
+            (self.obs + [obs])[-4:],
+        )
+        self.switch = switch
+
+
 def integrate(
     system,
     y0,
@@ -132,7 +150,7 @@ def integrate(
     Returns the final (t, y, mode) and step counts.
     """
     stats = Stats()
-    ts, ys = [t0], [y0]  # accepted points since the last switch, newest last
+    past = _History(system, t0, y0, mode)
     h = control.h_restart if control.adaptive else control.dt
     t, y = t0, y0
     rejected_last = False
@@ -143,7 +161,7 @@ def integrate(
             h = min(h, system.max_step(mode))
         push = forcing(h)
         try:
-            y_new, h_taken, err, new_mode = _step(system, ts, ys, h, push, mode, control)
+            y_new, h_taken, err, new_mode, obs, switch = _step(system, past, h, push, mode, control)
         except StepFailure:
             if h < 1e-12 * max(1.0, abs(t)):
                 raise
@@ -165,10 +183,10 @@ def integrate(
             if quick > 100:
                 raise StepFailure(f"the switches chatter at t = {t:g} (mode {mode})")
             y_new = system.enter(mode, new_mode, y_new)
-            ts, ys = [t], [y_new]
+            past = _History(system, t, y_new, new_mode)
             h = control.h_restart if control.adaptive else control.dt
         else:
-            ts, ys = (ts + [t])[-4:], (ys + [y_new])[-4:]
+            past.push(t, y_new, obs, switch)
             if control.adaptive:
                 # after a rejection, do not grow at once (avoids reject/accept cycles)
                 cap = 1.0 if rejected_last else 2.0
@@ -183,15 +201,15 @@ def integrate(
     return t, y, mode, stats
 
 
-def _solve(system, ts, ys, h, push, mode):
+def _solve(system, past: _History, h, push, mode):
+    ts, ys = past.ts, past.ys
     if len(ts) == 1:
         return system.solve(h, 1.0, ys[-1], ys[-1], mode, push)
     h_prev = ts[-1] - ts[-2]
     a1, a2, beta = bdf_coefficients(h, h_prev)
     y1, y0 = ys[-1], ys[-2]
-    w = h / h_prev
     history = system.combine(y1, a2, y0)  # a1 y1 + a2 y0, as a1 + a2 = 1
-    guess = system.combine(y1, -w, y0)  # linear extrapolation
+    guess = system.combine(y1, -h / h_prev, y0)  # linear extrapolation
     return system.solve(h, beta, history, guess, mode, push)
 
 
@@ -199,17 +217,27 @@ def _sign(x: float) -> int:
     return (x > 0) - (x < 0)
 
 
-def _step(system, ts, ys, h, push, mode, control):
-    """One step, landing on a switch if it crosses one: (y, h taken, error, mode after)."""
-    y_new = _solve(system, ts, ys, h, push, mode)
-    err = _error(system, ts, ys, h, y_new, mode, control) if control.adaptive else None
-    if err is not None and err > 1.0:
-        return y_new, h, err, mode
-    g0 = system.switch_values(ys[-1], mode)
+def _step(system, past: _History, h, push, mode, control):
+    """One step, landing on a switch if it crosses one.
+
+    Returns (y, h taken, error, mode after, observables of y, switch values of y); the
+    last two are None after a switch (the new mode recomputes them).
+    """
+    y_new = _solve(system, past, h, push, mode)
+    obs = None
+    err = None
+    if control.adaptive:
+        obs, ref = system.error_observables(y_new, mode)
+        err = _error(past, h, obs, ref, control.rtol)
+        if err is not None and err > 1.0:
+            return y_new, h, err, mode, obs, None
+    g0 = past.switch
     g1 = system.switch_values(y_new, mode)
     crossed = [k for k in range(len(g0)) if _sign(g1[k]) != _sign(g0[k])]
     if not crossed:
-        return y_new, h, err, mode
+        if obs is None:
+            obs = system.error_observables(y_new, mode)[0]
+        return y_new, h, err, mode, obs, g1
     # The first switch crossed (by linear interpolation), then regula falsi on the fraction.
     k = min(crossed, key=lambda i: g0[i] / (g0[i] - g1[i]))
     lo, g_lo, hi, g_hi = 0.0, g0[k], 1.0, g1[k]
@@ -219,7 +247,7 @@ def _step(system, ts, ys, h, push, mode, control):
         theta = min(max(theta, lo + 0.02 * (hi - lo)), hi - 0.02 * (hi - lo))
         scaled = None if push is None else theta * push
         try:
-            trial = _solve(system, ts, ys, theta * h, scaled, mode)
+            trial = _solve(system, past, theta * h, scaled, mode)
         except StepFailure:
             hi = theta  # no solution this far: the crossing lies closer
             continue
@@ -230,21 +258,20 @@ def _step(system, ts, ys, h, push, mode, control):
             lo, g_lo = theta, g
         if abs(g_hi) <= 1e-9 * max(1.0, abs(g0[k])) or (hi - lo) * h < 1e-12:
             break
-    return best, best_theta * h, err, system.mode_after(mode, k)
+    return best, best_theta * h, err, system.mode_after(mode, k), None, None
 
 
-def _error(system, ts, ys, h, y_new, mode, control) -> float | None:
+def _error(past: _History, h: float, values, ref, rtol: float) -> float | None:
     """Local error estimate of the step, scaled so that 1 is the tolerance.
 
     From the last divided difference of the watched observables over the step's points:
     the third for BDF2 (LTE = (a1 h^3 + a2 (h + h_prev)^3) [y_{n+1}, .., y_{n-2}]), the
     second (h^2 [y_{n+1}, y_n, y_{n-1}]) while fewer than four points exist.
     """
-    if len(ts) < 2:
+    if len(past.ts) < 2:
         return None
-    t = ts[-3:] + [ts[-1] + h]
-    values, ref = system.error_observables(y_new, mode)
-    dd = [list(system.error_observables(v, mode)[0]) for v in ys[-3:]] + [list(values)]
+    t = past.ts[-3:] + [past.ts[-1] + h]
+    dd = [list(v) for v in past.obs[-3:]] + [list(values)]
     n = len(t)
     for k in range(1, n):
         for i in range(n - 1, k - 1, -1):
@@ -257,7 +284,7 @@ def _error(system, ts, ys, h, y_new, mode, control) -> float | None:
         factor = h * h
     worst = 0.0
     for d, v, r in zip(dd[-1], values, ref, strict=True):
-        e = abs(factor * d) / (control.rtol * (abs(v) + r))
+        e = abs(factor * d) / (rtol * (abs(v) + r))
         if not e <= worst:  # also catches nan
             worst = e if math.isfinite(e) else math.inf
     return worst
