@@ -271,19 +271,23 @@ def _error(past: _History, h: float, values, ref, rtol: float) -> float | None:
     if len(past.ts) < 2:
         return None
     t = past.ts[-3:] + [past.ts[-1] + h]
-    dd = [list(v) for v in past.obs[-3:]] + [list(values)]
-    n = len(t)
-    for k in range(1, n):
-        for i in range(n - 1, k - 1, -1):
-            span = t[i] - t[i - k]
-            dd[i] = [(a - b) / span for a, b in zip(dd[i], dd[i - 1], strict=True)]
-    if n == 4:
+    points = past.obs[-3:] + [values]
+    # the highest divided difference is sum_i y_i / prod_{j != i} (t_i - t_j)
+    weights = []
+    for i, ti in enumerate(t):
+        prod = 1.0
+        for j, tj in enumerate(t):
+            if j != i:
+                prod *= ti - tj
+        weights.append(1.0 / prod)
+    if len(t) == 4:
         a1, a2, _ = bdf_coefficients(h, t[-2] - t[-3])
         factor = a1 * h**3 + a2 * (t[-1] - t[-3]) ** 3
     else:
         factor = h * h
     worst = 0.0
-    for d, v, r in zip(dd[-1], values, ref, strict=True):
+    for c, (v, r) in enumerate(zip(values, ref, strict=True)):
+        d = sum(w * y[c] for w, y in zip(weights, points, strict=True))
         e = abs(factor * d) / (rtol * (abs(v) + r))
         if not e <= worst:  # also catches nan
             worst = e if math.isfinite(e) else math.inf
