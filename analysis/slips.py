@@ -34,6 +34,9 @@ class SlipEvent:
         |Delta| at onset and at re-stick (nan if open).
     v_max : float
         Peak plate velocity in the slip.
+    slip_stress_ratio : float
+        |sigma|/m averaged over the slip's samples in time (nan if open): the sigma_slip of
+        Eq. 10.
     """
 
     onset: float
@@ -42,6 +45,7 @@ class SlipEvent:
     deflection_max: float
     deflection_min: float
     v_max: float
+    slip_stress_ratio: float
 
     @property
     def duration(self) -> float:
@@ -50,6 +54,14 @@ class SlipEvent:
     @property
     def complete(self) -> bool:
         return not math.isnan(self.end)
+
+
+def _time_mean(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float:
+    """Time average of y over [t0, t1] (trapezoid on the samples inside)."""
+    inside = (t >= t0) & (t <= t1)
+    if inside.sum() < 2:
+        return math.nan
+    return float(np.trapezoid(y[inside], t[inside]) / (t[inside][-1] - t[inside][0]))
 
 
 def _crossing(t: np.ndarray, v: np.ndarray, i: int, level: float) -> float:
@@ -107,12 +119,22 @@ def detect_slips(
         delta_on = np.interp(onset, s.t, s.Delta)
         if stop is None:
             end, delta_end, v_max = math.nan, math.nan, float(s.V[start:].max())
+            slip_stress = math.nan
         else:
             end = _crossing(s.t, s.V, stop, v_off)
             delta_end = abs(float(np.interp(end, s.t, s.Delta)))
             v_max = float(s.V[start:stop].max())
+            slip_stress = _time_mean(s.t, np.abs(s.sigma) / m, onset, end)
         events.append(
-            SlipEvent(onset, end, abs(float(sigma_on)) / m, abs(float(delta_on)), delta_end, v_max)
+            SlipEvent(
+                onset,
+                end,
+                abs(float(sigma_on)) / m,
+                abs(float(delta_on)),
+                delta_end,
+                v_max,
+                slip_stress,
+            )
         )
     return events
 
@@ -125,14 +147,6 @@ def _mean(values) -> float:
 def _std(values) -> float:
     values = [v for v in values if not math.isnan(v)]
     return float(np.std(values, ddof=1)) if len(values) > 1 else math.nan
-
-
-def _time_mean(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float:
-    """Time average of y over [t0, t1] (trapezoid on the samples inside)."""
-    inside = (t >= t0) & (t <= t1)
-    if inside.sum() < 2:
-        return math.nan
-    return float(np.trapezoid(y[inside], t[inside]) / (t[inside][-1] - t[inside][0]))
 
 
 def slip_statistics(

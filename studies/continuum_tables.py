@@ -48,12 +48,6 @@ def _table(header, rows) -> str:
     return "\n".join(lines)
 
 
-def _mean_slip_stress(run, slip) -> float:
-    s = run.series
-    inside = (s.t >= slip.onset) & (s.t <= slip.end)
-    return float(np.trapezoid(np.abs(s.sigma[inside]), s.t[inside]) / slip.duration)
-
-
 def constants() -> str:
     rows = [[k, f"{v:.6g}"] for k, v in summary(P).items()]
     rows.append(["delta_stuck_threshold", f"{stuck_threshold(P):.6g}"])
@@ -70,7 +64,7 @@ def tslip() -> str:
         slips = [s for s in detect_slips(run)[1:] if s.complete] or detect_slips(run)[:1]
         slip = slips[0]
         sigma_max = slip.onset_stress_ratio * p.m
-        sigma_slip = _mean_slip_stress(run, slip)
+        sigma_slip = slip.slip_stress_ratio * p.m
         rows.append(
             [
                 f"{V0:g}",

@@ -43,6 +43,9 @@ def test_known_events_are_found_with_interpolated_times():
     np.testing.assert_allclose(
         [e.onset_stress_ratio for e in events], (6.0 + 0.001 * np.add(onsets, lag)) / M, rtol=1e-6
     )
+    np.testing.assert_allclose(
+        [e.slip_stress_ratio for e in events], (6.0 + 0.001 * (np.add(onsets, 4.0))) / M, rtol=1e-6
+    )
     stats = slip_statistics(_run(t, V, sigma=sigma))
     assert stats["regime"] == "stick-slip"
     assert stats["n_slips"] == 3  # the first is left out

@@ -68,11 +68,8 @@ def test_strong_noise_triggers_below_the_linear_threshold():
 
 def test_slip_duration_matches_corrected_eq10(default_run):
     """Eq. 10 (as derived) with the measured onset stress and mean slip stress, within 15 %."""
-    s = default_run.series
     slip = detect_slips(default_run)[1]
-    inside = (s.t >= slip.onset) & (s.t <= slip.end)
-    sigma_slip = np.trapezoid(np.abs(s.sigma[inside]), s.t[inside]) / slip.duration
-    predicted = slip_duration(slip.onset_stress_ratio * P.m, sigma_slip, P)
+    predicted = slip_duration(slip.onset_stress_ratio * P.m, slip.slip_stress_ratio * P.m, P)
     assert slip.duration == pytest.approx(predicted, rel=0.15)
 
 

@@ -40,9 +40,7 @@ def test_stick_slip_run_in_the_common_format():
     assert run.attrs["C0"] == pytest.approx(12.656, abs=1e-3)
     # Eq. 10 is this model's slip at constant stress: its duration within 15 %
     slip = detect_slips(run)[1]
-    inside = (s.t >= slip.onset) & (s.t <= slip.end)
-    sigma_slip = np.trapezoid(np.abs(s.sigma[inside]), s.t[inside]) / slip.duration
-    predicted = slip_duration(slip.onset_stress_ratio * P.m, sigma_slip, P)
+    predicted = slip_duration(slip.onset_stress_ratio * P.m, slip.slip_stress_ratio * P.m, P)
     assert slip.duration == pytest.approx(predicted, rel=0.15)
 
 
