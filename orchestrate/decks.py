@@ -1,0 +1,166 @@
+"""Rendering the LAMMPS decks from the Jinja templates in ``lmp_inputs/``.
+
+Two templates, one per stage: ``prepare.lmp.j2`` (pour, settle, lay the plate, write a restart
+file) and ``shear.lmp.j2`` (read it, pull the plate). Each renders to a plain LAMMPS input
+that runs with ``lmp -in DECK`` or ``mpirun -np N lmp -in DECK``. The shearing deck has three
+output modes: ``python`` (observables for in-process sampling, no ``run`` command: the
+orchestrator runs it in chunks), ``files`` (series and per-contact forces written by LAMMPS
+itself, for standalone use) and ``none`` (no outputs but a final thermo line, for timing).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import jinja2
+
+from orchestrate.parameters import GRAIN_DISC_DENSITY, WALL_DIAMETER, MDParameters
+
+TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "lmp_inputs"
+PREPARE_TEMPLATE = "prepare.lmp.j2"
+SHEAR_TEMPLATE = "shear.lmp.j2"
+OUTPUT_MODES = ("python", "files", "none")
+PREPARE_DECK = "in.prepare"
+SHEAR_DECK = "in.shear"
+RESTART_NAME = "packing.restart"
+SERIES_NAME = "series.txt"
+CONTACTS_NAME = "contacts.dump"
+
+
+def _value(value: object) -> str:
+    """A deck value: numbers with 10 significant digits, padded so the comments line up."""
+    text = f"{value:.10g}" if isinstance(value, float) else str(value)
+    return text.ljust(16)
+
+
+def _environment() -> jinja2.Environment:
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATE_DIR),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+    env.filters["g"] = _value
+    return env
+
+
+def template_digest() -> str:
+    """Hash of the preparation template's commands (part of the packing cache key).
+
+    Comments, line continuations and spacing are left out (the templates put no ``#`` inside
+    quotes), so editing those does not invalidate the cached packings.
+    """
+    lines = (TEMPLATE_DIR / PREPARE_TEMPLATE).read_text().splitlines()
+    text = "\n".join(ln.split("#", 1)[0].rstrip() for ln in lines).replace("&\n", " ")
+    commands = "\n".join(" ".join(ln.split()) for ln in text.splitlines() if ln.strip())
+    return hashlib.sha256(commands.encode()).hexdigest()
+
+
+def _common(p: MDParameters) -> dict:
+    return {
+        "Lx": p.Lx,
+        "d_lo": p.d_lo,
+        "d_hi": p.d_hi,
+        "rho_disc": GRAIN_DISC_DENSITY,
+        "d_wall": WALL_DIAMETER,
+        "n_wall": p.n_wall,
+        "kn": p.kn,
+        "kt": p.kt,
+        "gamma_n": p.gamma_n,
+        "gamma_t": p.gamma_t,
+        "mu": p.mu,
+        "dt": p.time_step,
+    }
+
+
+def render_prepare(p: MDParameters, restart_name: str = RESTART_NAME) -> str:
+    """The preparation deck for ``p``, writing the packing to ``restart_name``.
+
+    Returns
+    -------
+    str
+        A plain LAMMPS input (no template syntax left).
+    """
+    return (
+        _environment()
+        .get_template(PREPARE_TEMPLATE)
+        .render(
+            **_common(p),
+            grains=p.grains,
+            M=p.M,
+            dt_factor=p.dt_factor if p.dt is None else p.collision_time / p.time_step,
+            seed=p.seed,
+            pour_fraction=p.pour_fraction,
+            ke_tol=p.ke_tol,
+            settle_chunk=p.settle_chunk,
+            settle_chunks=p.settle_chunks,
+            restart_name=restart_name,
+            deck_name=PREPARE_DECK,
+        )
+    )
+
+
+def render_shear(p: MDParameters, restart_path: str, outputs: str = "files") -> str:
+    """The shearing deck for ``p``, reading the packing from ``restart_path``.
+
+    Parameters
+    ----------
+    p : MDParameters
+        The run.
+    restart_path : str
+        Restart file written by the preparation deck (absolute, or relative to where the deck
+        runs).
+    outputs : str
+        ``"python"``, ``"files"`` or ``"none"`` (see the module docstring).
+    """
+    if outputs not in OUTPUT_MODES:
+        raise ValueError(f"outputs = {outputs!r} is not one of {', '.join(OUTPUT_MODES)}")
+    return (
+        _environment()
+        .get_template(SHEAR_TEMPLATE)
+        .render(
+            **_common(p),
+            outputs=outputs,
+            restart_path=restart_path,
+            K=p.K,
+            V0=p.V0,
+            Delta0=p.Delta0,
+            t_end=p.t_end,
+            n_steps=p.n_steps,
+            n_series=p.n_series,
+            n_sample=p.n_sample,
+            series_name=SERIES_NAME,
+            contacts_name=CONTACTS_NAME,
+            deck_name=SHEAR_DECK,
+        )
+    )
+
+
+def write_decks(p: MDParameters, folder: str | Path, outputs: str = "files") -> list[Path]:
+    """Write the preparation and shearing decks into ``folder`` (each atomically).
+
+    The shearing deck reads the restart file the preparation deck writes beside it, so
+    ``lmp -in in.prepare && lmp -in in.shear`` run in ``folder`` make a complete run.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in (
+        (PREPARE_DECK, render_prepare(p, RESTART_NAME)),
+        (SHEAR_DECK, render_shear(p, RESTART_NAME, outputs)),
+    ):
+        written.append(write_text_atomic(folder / name, text))
+    return written
+
+
+def write_text_atomic(path: Path, text: str) -> Path:
+    """Write ``text`` to a temporary name beside ``path``, then rename it into place."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        tmp.write_text(text)
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path

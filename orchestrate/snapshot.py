@@ -1,0 +1,105 @@
+"""One sample of the particles and their contacts, read from a running LAMMPS instance.
+
+Each MPI rank reads its own part: the contacts it computed (each contact is on exactly one
+rank) and its local atoms, plus the ghost atoms that the contacts refer to. Quantities made
+from a snapshot are sums that can be added over ranks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from orchestrate.engine import Engine
+from orchestrate.parameters import WALL_DIAMETER
+
+GRAIN_TYPE = 1
+DRIVER_TYPE = 4
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Particles and contacts at time ``t`` (this rank's share).
+
+    Attributes
+    ----------
+    t : float
+        Time. Units: sqrt(d_p/g).
+    x, y, radius, mass, types : ndarray
+        Position [d_p], radius [d_p], mass [m_p] and type of the local atoms followed by the
+        ghost atoms (type 1 grain, 2 bottom, 3 plate, 4 driver).
+    n_local : int
+        Number of local atoms (the first ``n_local`` entries).
+    vx : ndarray
+        x-velocity of the local atoms. Units: sqrt(g d_p).
+    first, second : ndarray of int
+        Per contact, the indices of its two atoms in the arrays above.
+    fn : ndarray
+        Normal force per contact (> 0 repulsive). Units: m_p g.
+    ft_x, ft_y, ft : ndarray
+        Tangential force on the first atom (x, y components) and its magnitude. Units: m_p g.
+    plate_bottom : float
+        Height of the plate's bottom surface (its centre minus a wall radius). Units: d_p.
+    """
+
+    t: float
+    x: np.ndarray
+    y: np.ndarray
+    radius: np.ndarray
+    mass: np.ndarray
+    types: np.ndarray
+    n_local: int
+    vx: np.ndarray
+    first: np.ndarray
+    second: np.ndarray
+    fn: np.ndarray
+    ft_x: np.ndarray
+    ft_y: np.ndarray
+    ft: np.ndarray
+    plate_bottom: float
+
+    @property
+    def contact_y(self) -> np.ndarray:
+        """Height of each contact point, ``y_i + r_i/(r_i + r_j) (y_j - y_i)``. Units: d_p."""
+        yi, yj = self.y[self.first], self.y[self.second]
+        ri, rj = self.radius[self.first], self.radius[self.second]
+        return yi + ri / (ri + rj) * (yj - yi)
+
+    @property
+    def local_grains(self) -> np.ndarray:
+        """Mask of the local atoms that are grains."""
+        return self.types[: self.n_local] == GRAIN_TYPE
+
+
+def atom_indices(ids: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """Index in ``ids`` of each ID in ``wanted`` (IDs repeated in ``ids``, periodic images of
+    one atom, share their height, so any of them will do)."""
+    order = np.argsort(ids, kind="stable")
+    return order[np.searchsorted(ids[order], wanted)]
+
+
+def take_snapshot(engine: Engine, t: float) -> Snapshot:
+    """Read a snapshot from ``engine`` (its contact computes must have run on this step)."""
+    forces = engine.local_array("contact", 4)
+    pairs = engine.local_array("contact_atoms", 2).astype(np.int64)
+    ids = engine.atoms("id", ghosts=True).astype(np.int64)
+    pos = engine.atoms("x", ghosts=True)
+    vx = engine.atoms("v")[:, 0]
+    return Snapshot(
+        t=t,
+        x=pos[:, 0],
+        y=pos[:, 1],
+        radius=engine.atoms("radius", ghosts=True),
+        mass=engine.atoms("rmass", ghosts=True),
+        types=engine.atoms("type", ghosts=True),
+        n_local=len(vx),
+        vx=vx,
+        first=atom_indices(ids, pairs[:, 0]),
+        second=atom_indices(ids, pairs[:, 1]),
+        fn=forces[:, 0],
+        ft_x=forces[:, 1],
+        ft_y=forces[:, 2],
+        ft=forces[:, 3],
+        plate_bottom=engine.variable("plate_height") - 0.5 * WALL_DIAMETER,
+    )
