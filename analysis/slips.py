@@ -1,12 +1,22 @@
 """Slip events and their statistics, from any run file's time series.
 
-A slip starts when the plate velocity rises to ``v_on`` and ends when it falls below
-``v_off`` (hysteretic thresholds; for the continuum models both are the model's V_tr, so an
-event is exactly a slip phase). Crossing times are interpolated linearly between samples,
-and the stress and deflection at onset and re-stick are taken at those times.
+Events come from one of three detectors (:mod:`analysis.detection`), chosen by ``method``:
 
-Statistics leave out the first ``skip`` slips (default 1: the spring starts unloaded, so the
-first slip starts from a longer loading than the rest).
+* ``"velocity"`` (default): the plate velocity rises to ``v_on`` and falls below ``v_off``.
+  For the continuum models both default to the model's V_tr, so an event is exactly a slip
+  phase; for MD (noisy) use hysteresis, e.g. ``v_on = 0.02, v_off = 0.005``.
+* ``"force"``: the spring force falls by at least ``force_drop`` (default 0.01 m, i.e. a
+  stress-ratio drop of 0.01) from its running maximum.
+* ``"kinetic"``: bursts of kinetic energy per unit length: the series' ``kinetic_energy``
+  (the grains', written by MD runs) if present, else the plate's m V^2/2; thresholds
+  m v_on^2/2 and m v_off^2/2.
+
+``smooth`` (a time window) averages the detector's signal first, ``min_duration`` drops
+shorter events. Velocity crossings are interpolated linearly between samples, and the
+stresses and deflections at onset and end are taken at those times.
+
+Statistics leave out the first ``skip`` events (default 1: the spring starts unloaded, so
+the first slip starts from a longer loading than the rest).
 """
 
 from __future__ import annotations
@@ -16,27 +26,43 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from analysis.detection import force_drop_intervals, hysteresis_intervals, smooth
+from analysis.statistics import summarize
 from stickslip.runformat import Run
-from stickslip.validation import non_negative, positive, raise_problems
+from stickslip.validation import non_negative, one_of, positive, raise_problems
+
+METHODS = ("velocity", "force", "kinetic")
 
 
 @dataclass(frozen=True)
 class SlipEvent:
-    """One slip: from V >= v_on to V < v_off.
+    """One slip.
 
     Attributes
     ----------
     onset, end : float
-        Times of the crossings (``end`` is nan if the run ends while slipping).
+        Start and end times (``end`` is nan if the run ends in the slip).
     onset_stress_ratio : float
         |sigma|/m at onset, i.e. delta(0).
     deflection_max, deflection_min : float
-        |Delta| at onset and at re-stick (nan if open).
+        |Delta| at onset and at the end.
     v_max : float
         Peak plate velocity in the slip.
     slip_stress_ratio : float
-        |sigma|/m averaged over the slip's samples in time (nan if open): the sigma_slip of
-        Eq. 10.
+        |sigma|/m averaged over the slip in time: the sigma_slip of Eq. 10.
+    stress_drop_ratio : float
+        (|sigma| at onset - |sigma| at the end)/m.
+    force_drop : float
+        Spring force at onset minus at the end (per unit length), kappa times the
+        deflection drop.
+    recurrence : float
+        Time since the previous event's onset (nan for the first).
+    dilation : float
+        Largest rise of the plate above its height at onset during the slip (MD runs, which
+        record ``plate_height``; nan otherwise).
+    precursor_lead : float
+        How long before onset the near-surface rho (top profile row) left its stuck value
+        by more than ``precursor_drop`` for good (nan without profiles; 0 if it did not).
     """
 
     onset: float
@@ -46,6 +72,11 @@ class SlipEvent:
     deflection_min: float
     v_max: float
     slip_stress_ratio: float
+    stress_drop_ratio: float
+    force_drop: float
+    recurrence: float
+    dilation: float
+    precursor_lead: float
 
     @property
     def duration(self) -> float:
@@ -72,101 +103,129 @@ def _crossing(t: np.ndarray, v: np.ndarray, i: int, level: float) -> float:
     return float(t[i - 1] + min(max(f, 0.0), 1.0) * (t[i] - t[i - 1]))
 
 
-def slip_intervals(
-    t: np.ndarray, V: np.ndarray, v_on: float, v_off: float | None = None, min_duration: float = 0.0
-) -> list[tuple[int, int | None]]:
-    """Sample index pairs (first sample with V >= v_on, first sample after with V < v_off).
+def precursor_lead(run: Run, onset: float, since: float, drop: float) -> float:
+    """Time before ``onset`` at which the top profile row of rho left its stuck value.
 
-    The second index is None for a slip still going at the end. Slips shorter than
-    ``min_duration`` are dropped.
+    The stuck value is the median of rho at the plate over the first half of the stick
+    [since, onset]; the lead time runs from the last profile before onset at which rho was
+    still within ``drop`` of it.
     """
-    v_off = v_on if v_off is None else v_off
-    raise_problems(
-        [
-            positive("v_on", v_on),
-            positive("v_off", v_off),
-            non_negative("min_duration", min_duration),
-        ]
-    )
-    if v_off > v_on:
-        raise_problems([f"v_off = {v_off!r} is above v_on = {v_on!r}; valid range (0, v_on]"])
-    out = []
-    slipping, start = False, 0
-    for i in range(len(V)):
-        if not slipping and V[i] >= v_on:
-            slipping, start = True, i
-        elif slipping and V[i] < v_off:
-            slipping = False
-            if t[i] - t[start] >= min_duration:
-                out.append((start, i))
-    if slipping:
-        out.append((start, None))
-    return out
+    prof = run.profiles
+    if prof is None:
+        return math.nan
+    inside = (prof.t >= since) & (prof.t <= onset)
+    t, rho = prof.t[inside], prof.rho[inside, 0].astype(float)
+    if t.size < 4:
+        return math.nan
+    stuck = float(np.median(rho[t <= 0.5 * (since + onset)]))
+    within = np.flatnonzero(rho >= stuck - drop)
+    if within.size == 0:
+        return onset - float(t[0])
+    return max(0.0, onset - float(t[within[-1]]))
+
+
+def _intervals(run: Run, method: str, v_on: float, v_off: float, min_duration: float,
+               window: float, force_drop: float):  # fmt: skip
+    s = run.series
+    m = float(run.parameters["m"])
+    if method == "force":
+        return force_drop_intervals(s.t, smooth(s.t, s.F, window), force_drop, min_duration), None
+    if method == "kinetic":
+        energy = s.extra.get("kinetic_energy")
+        energy = 0.5 * m * s.V**2 if energy is None else energy
+        signal = smooth(s.t, energy, window)
+        on, off = 0.5 * m * v_on**2, 0.5 * m * v_off**2
+        return hysteresis_intervals(s.t, signal, on, off, min_duration), None
+    signal = smooth(s.t, s.V, window)
+    return hysteresis_intervals(s.t, signal, v_on, v_off, min_duration), signal
 
 
 def detect_slips(
-    run: Run, v_on: float | None = None, v_off: float | None = None, min_duration: float = 0.0
+    run: Run,
+    *,
+    method: str = "velocity",
+    v_on: float | None = None,
+    v_off: float | None = None,
+    min_duration: float = 0.0,
+    smooth_window: float = 0.0,
+    force_drop: float | None = None,
+    precursor_drop: float = 0.01,
 ) -> list[SlipEvent]:
-    """The slip events of a run (thresholds default to the run's V_tr, else 1e-3)."""
+    """The slip events of a run (see the module docstring for the methods).
+
+    Thresholds default to the run's V_tr (else 1e-3) for ``v_on``, the run's V_tr_off (MD
+    runs store one; else ``v_on``, and never above it) for ``v_off``, 0.01 m for
+    ``force_drop``.
+    """
     s = run.series
     m = float(run.parameters["m"])
     v_on = float(run.parameters.get("V_tr", 1e-3)) if v_on is None else v_on
-    v_off = v_on if v_off is None else v_off
-    events = []
-    for start, stop in slip_intervals(s.t, s.V, v_on, v_off, min_duration):
-        onset = _crossing(s.t, s.V, start, v_on)
-        sigma_on = np.interp(onset, s.t, s.sigma)
-        delta_on = np.interp(onset, s.t, s.Delta)
-        if stop is None:
-            end, delta_end, v_max = math.nan, math.nan, float(s.V[start:].max())
-            slip_stress = math.nan
+    if v_off is None:
+        v_off = min(float(run.parameters.get("V_tr_off", v_on)), v_on)
+    force_drop = 0.01 * m if force_drop is None else force_drop
+    raise_problems([one_of("method", method, METHODS), positive("v_on", v_on),
+                    positive("v_off", v_off), positive("force_drop", force_drop),
+                    non_negative("precursor_drop", precursor_drop),
+                    non_negative("min_duration", min_duration),
+                    non_negative("smooth_window", smooth_window)])  # fmt: skip
+    if v_off > v_on:
+        raise_problems([f"v_off = {v_off!r} is above v_on = {v_on!r}; valid range (0, v_on]"])
+    intervals, velocity = _intervals(run, method, v_on, v_off, min_duration, smooth_window,
+                                     force_drop)  # fmt: skip
+    height = s.extra.get("plate_height")
+    events: list[SlipEvent] = []
+    for start, stop in intervals:
+        if velocity is not None:
+            onset = _crossing(s.t, velocity, start, v_on)
+            end = math.nan if stop is None else _crossing(s.t, velocity, stop, v_off)
         else:
-            end = _crossing(s.t, s.V, stop, v_off)
-            delta_end = abs(float(np.interp(end, s.t, s.Delta)))
-            v_max = float(s.V[start:stop].max())
-            slip_stress = _time_mean(s.t, np.abs(s.sigma) / m, onset, end)
+            onset = float(s.t[start])
+            end = math.nan if stop is None else float(s.t[stop - 1])
+        last = len(s.t) if stop is None else stop
+        at_onset = {k: float(np.interp(onset, s.t, getattr(s, k))) for k in ("sigma", "Delta", "F")}
+        if stop is None:
+            at_end = dict.fromkeys(("sigma", "Delta", "F"), math.nan)
+        else:
+            at_end = {k: float(np.interp(end, s.t, getattr(s, k))) for k in ("sigma", "Delta", "F")}
+        dilation = math.nan
+        if height is not None:
+            dilation = float(height[start:last].max() - np.interp(onset, s.t, height))
+        previous = events[-1] if events else None
+        since = float(s.t[0]) if previous is None or not previous.complete else previous.end
         events.append(
             SlipEvent(
-                onset,
-                end,
-                abs(float(sigma_on)) / m,
-                abs(float(delta_on)),
-                delta_end,
-                v_max,
-                slip_stress,
-            )
+                onset=onset,
+                end=end,
+                onset_stress_ratio=abs(at_onset["sigma"]) / m,
+                deflection_max=abs(at_onset["Delta"]),
+                deflection_min=abs(at_end["Delta"]),
+                v_max=float(s.V[start:last].max()),
+                slip_stress_ratio=(
+                    math.nan if stop is None else _time_mean(s.t, np.abs(s.sigma) / m, onset, end)
+                ),
+                stress_drop_ratio=(abs(at_onset["sigma"]) - abs(at_end["sigma"])) / m,
+                force_drop=at_onset["F"] - at_end["F"],
+                recurrence=math.nan if previous is None else onset - previous.onset,
+                dilation=dilation,
+                precursor_lead=precursor_lead(run, onset, since, precursor_drop),
+            )  # fmt: skip
         )
     return events
 
 
-def _mean(values) -> float:
-    values = [v for v in values if not math.isnan(v)]
-    return float(np.mean(values)) if values else math.nan
-
-
-def _std(values) -> float:
-    values = [v for v in values if not math.isnan(v)]
-    return float(np.std(values, ddof=1)) if len(values) > 1 else math.nan
-
-
-def slip_statistics(
-    run: Run,
-    *,
-    v_on: float | None = None,
-    v_off: float | None = None,
-    min_duration: float = 0.0,
-    skip: int = 1,
-) -> dict:
+def slip_statistics(run: Run, *, skip: int = 1, **detection) -> dict:
     """Statistics of a run's slips, as one flat dict (the ``stickslip analyze`` output).
 
     ``regime`` is "stick-slip" if the plate re-sticks after its first slip, "sliding" if it
-    never does, and "stuck" if it never slips. Means are over the slips after the first
-    ``skip``; ``v_mean`` and ``stress_ratio_mean`` are time averages over whole cycles (from
-    the first analysed onset to the last), or for sliding over the second half of the run.
+    never does, and "stuck" if it never slips. Means (with standard errors ``*_sem``) are
+    over the events after the first ``skip``; ``v_mean`` and ``stress_ratio_mean`` are time
+    averages over whole cycles (from the first analysed onset to the last), or for sliding
+    over the second half of the run. ``detection`` goes to :func:`detect_slips`.
     """
+    raise_problems([non_negative("skip", skip)])
     s = run.series
     m = float(run.parameters["m"])
-    events = detect_slips(run, v_on, v_off, min_duration)
+    events = detect_slips(run, **detection)
     if not events:
         regime = "stuck"
     elif len(events) == 1 and not events[0].complete:
@@ -176,7 +235,6 @@ def slip_statistics(
     used = events[skip:]
     complete = [e for e in used if e.complete]
     onsets = [e.onset for e in used]
-    periods = np.diff(onsets)
     if regime == "sliding":
         t0, t1 = 0.5 * (s.t[0] + s.t[-1]), float(s.t[-1])
     elif len(onsets) >= 2:
@@ -185,22 +243,28 @@ def slip_statistics(
         t0, t1 = events[0].end, float(s.t[-1])
     else:
         t0, t1 = float(s.t[0]), float(s.t[-1])
-    return {
-        "model": run.model,
-        "regime": regime,
-        "n_slips": len(complete),
-        "n_slips_total": len(events),
-        "period_mean": _mean(periods),
-        "period_std": _std(periods),
-        "slip_duration_mean": _mean([e.duration for e in complete]),
-        "slip_duration_std": _std([e.duration for e in complete]),
-        "onset_stress_ratio_mean": _mean([e.onset_stress_ratio for e in used]),
-        "deflection_max_mean": _mean([e.deflection_max for e in used]),
-        "deflection_min_mean": _mean([e.deflection_min for e in complete]),
-        "deflection_drop_mean": _mean([e.deflection_max - e.deflection_min for e in complete]),
-        "v_max_mean": _mean([e.v_max for e in complete]),
-        "v_mean": _time_mean(s.t, s.V, t0, t1),
-        "stress_ratio_mean": _time_mean(s.t, np.abs(s.sigma) / m, t0, t1),
-        "window": [t0, t1],
-        "first_slip": asdict(events[0]) if events else None,
+    per_event = {
+        "period": np.diff(onsets),
+        "slip_duration": [e.duration for e in complete],
+        "onset_stress_ratio": [e.onset_stress_ratio for e in used],
+        "deflection_max": [e.deflection_max for e in used],
+        "deflection_min": [e.deflection_min for e in complete],
+        "deflection_drop": [e.deflection_max - e.deflection_min for e in complete],
+        "stress_drop_ratio": [e.stress_drop_ratio for e in complete],
+        "v_max": [e.v_max for e in complete],
+        "dilation": [e.dilation for e in complete],
+        "precursor_lead": [e.precursor_lead for e in used],
     }
+    out = {"model": run.model, "regime": regime, "n_slips": len(complete),
+           "n_slips_total": len(events)}  # fmt: skip
+    for name, values in per_event.items():
+        summary = summarize(values)
+        out[f"{name}_mean"] = summary.mean
+        out[f"{name}_sem"] = summary.sem
+        if name in ("period", "slip_duration"):
+            out[f"{name}_std"] = summary.std
+    out["v_mean"] = _time_mean(s.t, s.V, t0, t1)
+    out["stress_ratio_mean"] = _time_mean(s.t, np.abs(s.sigma) / m, t0, t1)
+    out["window"] = [t0, t1]
+    out["first_slip"] = asdict(events[0]) if events else None
+    return out

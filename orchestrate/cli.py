@@ -37,6 +37,7 @@ MD_OPTIONS = {
     "--t-end": ("t_end", float, "length of the sheared run [sqrt(d_p/g)]"),
     "--seed": ("seed", int, "seed of the pouring"),
     "--V-tr": ("V_tr", float, "slip threshold stored for the analysis [sqrt(g d_p)]"),
+    "--V-tr-off": ("V_tr_off", float, "end-of-slip threshold stored for the analysis"),
     "--series-interval": ("series_interval", float, "time between series samples"),
     "--sample-interval": ("sample_interval", float, "time between contact samples"),
     "--profile-interval": ("profile_interval", float, "time between stored profiles"),

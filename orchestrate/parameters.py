@@ -92,6 +92,9 @@ class MDParameters:
         loads at V0 = 0.01 the plate creeps in small precursor events of up to 0.016; slips
         reach 0.1 and more. So 0.02 counts slips and not creep (the continuum models' 1e-3
         would count each creep event as a slip).
+    V_tr_off : float
+        The analysis's end-of-slip threshold [sqrt(g d_p)], <= V_tr. Default 0.005: a slip
+        that slows and re-accelerates (aftershocks at V ~ 0.04 were seen) stays one slip.
     series_interval, sample_interval, profile_interval : float
         Time between series samples, contact/velocity samples, and stored profiles (each a
         whole number of the one before). Units: sqrt(d_p/g).
@@ -122,6 +125,7 @@ class MDParameters:
     t_end: float = 100.0
     seed: int = 1
     V_tr: float = 0.02
+    V_tr_off: float = 0.005
     series_interval: float = 0.01
     sample_interval: float = 0.08
     profile_interval: float = 0.4
@@ -164,6 +168,7 @@ class MDParameters:
                 positive("t_end", self.t_end),
                 _integer("seed", self.seed, 1, 2**31 - 2),
                 positive("V_tr", self.V_tr),
+                in_range("V_tr_off", self.V_tr_off, 0.0, self.V_tr, low_open=True),
                 in_range("bin_width", self.bin_width, 0.1, 10.0),
                 in_range("pour_fraction", self.pour_fraction, 0.0, 0.4, low_open=True),
                 positive("ke_tol", self.ke_tol),

@@ -197,14 +197,24 @@ def cmd_sliding(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------- analyze
+def _detection(args: argparse.Namespace) -> dict:
+    return {
+        "method": args.method,
+        "v_on": args.v_on,
+        "v_off": args.v_off,
+        "min_duration": args.min_duration,
+        "smooth_window": args.smooth,
+        "force_drop": args.force_drop,
+        "precursor_drop": args.precursor_drop,
+    }
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from analysis import load_run
     from analysis.slips import slip_statistics
 
     run = load_run(args.run)
-    stats = slip_statistics(
-        run, v_on=args.v_on, v_off=args.v_off, min_duration=args.min_duration, skip=args.skip
-    )
+    stats = slip_statistics(run, skip=args.skip, **_detection(args))
     if args.json:
         print(json.dumps(_json_ready(stats), indent=2))
     else:
@@ -212,6 +222,56 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         rows["window"] = "{:.6g} .. {:.6g}".format(*stats["window"])
         _print_table(rows)
     return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from analysis import load_run
+    from analysis.compare import compare_runs, format_table
+
+    runs = [load_run(path) for path in args.runs]
+    rows = compare_runs(runs, skip=args.skip, **_detection(args))
+    if args.json:
+        print(json.dumps(_json_ready(rows), indent=2))
+    else:
+        print(format_table(rows, [str(p) for p in args.runs]))
+    return 0
+
+
+def _add_detection(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("slip detection (see analysis/slips.py)")
+    g.add_argument("--method", default="velocity", help="velocity (default), force or kinetic")
+    g.add_argument(
+        "--v-on",
+        type=float,
+        default=None,
+        help="slip starts at V >= v_on (default: the run's V_tr)",
+    )
+    g.add_argument(
+        "--v-off",
+        type=float,
+        default=None,
+        help="slip ends at V < v_off (default: the run's V_tr_off, else v_on)",
+    )
+    g.add_argument("--min-duration", type=float, default=0.0, help="drop slips shorter than this")
+    g.add_argument(
+        "--smooth",
+        type=float,
+        default=0.0,
+        help="running-mean window applied before detection (time units)",
+    )
+    g.add_argument(
+        "--force-drop",
+        type=float,
+        default=None,
+        help="method force: least drop of the spring force (default 0.01 m)",
+    )
+    g.add_argument(
+        "--precursor-drop",
+        type=float,
+        default=0.01,
+        help="rho at the plate leaving its stuck value by this marks the precursor",
+    )
+    g.add_argument("--skip", type=int, default=1, help="slips left out at the start (default 1)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -281,15 +341,15 @@ def build_parser() -> argparse.ArgumentParser:
     a = sub.add_parser("analyze", help="slip statistics of a run file")
     a.add_argument("run", help="run file (HDF5)")
     a.add_argument("--json", action="store_true", help="print one JSON object")
-    a.add_argument(
-        "--v-on", type=float, default=None, help="slip starts at V >= v_on (default V_tr)"
-    )
-    a.add_argument(
-        "--v-off", type=float, default=None, help="slip ends at V < v_off (default v_on)"
-    )
-    a.add_argument("--min-duration", type=float, default=0.0, help="drop slips shorter than this")
-    a.add_argument("--skip", type=int, default=1, help="slips left out at the start (default 1)")
+    _add_detection(a)
     a.set_defaults(func=cmd_analyze)
+
+    c = sub.add_parser("compare", help="slip statistics of several runs side by side")
+    c.add_argument("runs", nargs="+", help="run files (HDF5); differences are against the first")
+    c.add_argument("--json", action="store_true", help="print JSON rows")
+    _add_detection(c)
+    c.set_defaults(func=cmd_compare)
+
     from orchestrate.cli import add_subcommands
 
     add_subcommands(sub)

@@ -96,3 +96,21 @@ def test_bad_input_exits_2_naming_the_parameter_and_writes_nothing(tmp_path, cap
 def test_analyze_a_missing_file(capsys, tmp_path):
     assert main(["analyze", str(tmp_path / "nope.h5")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_compare_two_models(tmp_path, capsys):
+    files = []
+    for model in ("reduced", "pde"):
+        out = tmp_path / f"{model}.h5"
+        assert (
+            main(["continuum", "--model", model, "--t-end", "400", "--quiet", "--out", str(out)])
+            == 0
+        )
+        files.append(str(out))
+    assert main(["compare", *files, "--json"]) == 0
+    rows = {r["statistic"]: r for r in json.loads(capsys.readouterr().out)}
+    reduced, pde = rows["onset_stress_ratio_mean"]["values"]
+    assert reduced == pytest.approx(0.290, abs=2e-3) and pde == pytest.approx(0.363, abs=2e-3)
+    assert rows["onset_stress_ratio_mean"]["relative_difference"][1] > 0.2
+    assert main(["compare", *files]) == 0
+    assert "| onset_stress_ratio_mean |" in capsys.readouterr().out
