@@ -228,7 +228,7 @@ def run_pde(
     control: StepControl = DEFAULT_CONTROL,
     seed: int = 0,
     profile_interval: float = 0.5,
-    initial: tuple[np.ndarray, float, float] | None = None,
+    initial: dict | None = None,
     progress=None,
 ) -> Run:
     """Integrate Eqs. 1–6 from the stuck, unloaded state (rho = 1, Delta = V = 0) to t_end.
@@ -252,9 +252,9 @@ def run_pde(
         Seed of the noise.
     profile_interval : float
         Time between stored profiles rho(y), v(y).
-    initial : (rho, Delta, V), optional
-        Start from this state at t = 0 instead (rho on the grid of ``dy``); it starts in
-        slip if V >= V_tr.
+    initial : dict, optional
+        Start from this state at t = 0 instead: ``rho`` (on the grid of ``dy``), ``Delta``,
+        ``V``, as in a run's ``final_state``; it starts in slip if V >= V_tr.
     progress : callable, optional
         Called as ``progress(t, t_end)`` from time to time.
 
@@ -284,19 +284,19 @@ def run_pde(
     if initial is None:
         y0, phase = system.pack(np.ones(grid.size), 0.0, 0.0, 0.0), STICK
     else:
-        rho0, Delta0, V0 = initial
+        rho0, Delta0, V_start = initial["rho"], float(initial["Delta"]), float(initial["V"])
         if np.shape(rho0) != grid.y.shape:
             raise ValueError(f"initial rho has {np.size(rho0)} nodes, the grid {grid.size}")
-        phase = SLIP if V0 >= params.V_tr else STICK
+        phase = SLIP if V_start >= params.V_tr else STICK
         sigma0 = (
             -params.kappa * Delta0
             if phase == STICK
-            else -params.mu_f * V0 / max(fluidity_integral(rho0, grid, params.q), 1e-300)
+            else -params.mu_f * V_start / max(fluidity_integral(rho0, grid, params.q), 1e-300)
         )
-        y0 = system.pack(np.minimum(rho0, 1.0), sigma0, Delta0, V0)
+        y0 = system.pack(np.minimum(rho0, 1.0), sigma0, Delta0, V_start)
     record(0.0, y0, phase)
     wall = time.perf_counter()
-    _, _, _, stats = integrate(
+    _, y_end, _, stats = integrate(
         system,
         y0,
         phase,
@@ -314,7 +314,7 @@ def run_pde(
         "profile_interval": profile_interval,
         **control.as_dict(),
     }
-    return recorder.to_run(
+    run = recorder.to_run(
         model="pde",
         parameters={**params.as_dict(), **noise.as_dict(), **settings},
         seed=seed,
@@ -323,3 +323,6 @@ def run_pde(
         wall_time=wall,
         extra_attrs={"n_steps": stats.steps, "n_rejected": stats.rejected},
     )
+    rho_end, _, Delta_end, V_end = system.unpack(y_end)
+    run.final_state = {"rho": rho_end.copy(), "Delta": Delta_end, "V": V_end}
+    return run

@@ -101,6 +101,33 @@ class ReducedFrontModel:
         z = (math.log(floor) if floor > 0 else -1e300) if mode[1] == LINEAR else floor
         return (0.0, 0.0, z, 0.0), mode
 
+    def state_from(self, initial: dict) -> tuple[tuple, tuple[int, int]]:
+        """The state vector and mode of ``initial`` (``Delta``, ``V``, ``xi``, as in a run's
+        ``final_state``): slip if V >= V_tr, the front regime if xi >= xi_c."""
+        p = self.p
+        Delta, V, xi = float(initial["Delta"]), float(initial["V"]), float(initial["xi"])
+        raise_problems([in_range("initial xi", xi, 0.0, p.m / 2, low_open=True)])
+        mode = (SLIP if V >= p.V_tr else STICK, FRONT if xi >= self.xi_c else LINEAR)
+        z = xi if mode[1] == FRONT else math.log(xi)
+        if mode[0] == STICK:
+            return (Delta, p.kappa * Delta * self.fluidity * xi / p.mu_f, z, -p.kappa * Delta), mode
+        return (Delta, V, z, -p.mu_f * V / (self.fluidity * xi)), mode
+
+    def sliding_state(self) -> dict | None:
+        """Steady sliding at V0: xi' = 0 in Eq. 9 with sigma = -mu_f V0/((1-rho_1)^q xi).
+
+        C1 (1-rho_1)^{2q} xi^2 + (2 C0 mu_f^2 V0^2/m) xi - C0 mu_f^2 V0^2 = 0, the positive
+        root; None if it lies below xi_c (no front to slide on).
+        """
+        p = self.p
+        b = self.C0 * (p.mu_f * p.V0) ** 2
+        a = self.C1 * self.fluidity**2
+        xi = (-2 * b / p.m + math.sqrt((2 * b / p.m) ** 2 + 4 * a * b)) / (2 * a)
+        if xi < self.xi_c:
+            return None
+        sigma = -p.mu_f * p.V0 / (self.fluidity * xi)
+        return {"Delta": -sigma / p.kappa, "V": p.V0, "xi": xi}
+
     def depth(self, z: float, regime: int) -> float:
         """xi from the state variable z (ln xi in the linear regime, xi at the front)."""
         return math.exp(z) if regime == LINEAR else z
@@ -219,12 +246,14 @@ def run_reduced(
     xi_c: float = DEFAULT_XI_C,
     control: StepControl = DEFAULT_CONTROL,
     seed: int | None = None,
+    initial: dict | None = None,
     progress=None,
 ) -> Run:
     """Integrate the reduced model (Eqs. 1, 9) from the unloaded, stuck state to t_end.
 
     The model is deterministic (the noise enters as its mean rate); ``seed`` is only stored.
-    The series carry ``xi`` as an extra.
+    The series carry ``xi`` as an extra. ``initial`` (``Delta``, ``V``, ``xi``, as in a
+    run's ``final_state``) starts from that state instead.
     """
     raise_problems([positive("t_end", t_end)])
     system = ReducedFrontModel(params, noise.rate, xi_c)
@@ -233,12 +262,14 @@ def run_reduced(
     def record(t: float, y: tuple, mode) -> None:
         recorder.add_point(t, y[0], y[1], y[3], mode[0], system.depth(y[2], mode[1]))
 
-    y0, mode = system.initial_state()
+    y0, mode = system.initial_state() if initial is None else system.state_from(initial)
     record(0.0, y0, mode)
     wall = time.perf_counter()
-    _, _, _, stats = integrate(system, y0, mode, 0.0, t_end, control, record, progress=progress)
+    _, y_end, mode_end, stats = integrate(
+        system, y0, mode, 0.0, t_end, control, record, progress=progress
+    )
     wall = time.perf_counter() - wall
-    return recorder.to_run(
+    run = recorder.to_run(
         model="reduced",
         parameters={
             **params.as_dict(),
@@ -258,6 +289,8 @@ def run_reduced(
             "C1": system.C1,
         },
     )
+    run.final_state = {"Delta": y_end[0], "V": y_end[1], "xi": system.depth(y_end[2], mode_end[1])}
+    return run
 
 
 __all__ = ["ReducedFrontModel", "run_reduced", "SLIP", "STICK"]

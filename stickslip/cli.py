@@ -32,12 +32,14 @@ PHYSICS = {
 }
 
 
-def _add_physics(parser: argparse.ArgumentParser) -> None:
+def _add_physics(parser: argparse.ArgumentParser, leave_out: tuple[str, ...] = ()) -> None:
     from continuum.parameters import ContinuumParameters
 
     defaults = ContinuumParameters()
     group = parser.add_argument_group("physics (defaults: the paper's)")
     for option, (attr, text) in PHYSICS.items():
+        if attr in leave_out:
+            continue
         group.add_argument(
             option,
             dest=attr,
@@ -51,6 +53,28 @@ def _physics(args: argparse.Namespace):
     from continuum.parameters import ContinuumParameters
 
     return ContinuumParameters(**{attr: getattr(args, attr) for attr, _ in PHYSICS.values()})
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from orchestrate.sweep import SweepSpec, parse_range, run_sweep
+
+    if args.model == "md":
+        raise ParameterError(
+            [
+                "model = 'md' cannot be swept yet: continuing a sheared MD state "
+                "needs restart files of the sheared run; valid: reduced, pde"
+            ]
+        )
+    physics = {attr: getattr(args, attr) for attr, _ in PHYSICS.values()
+               if attr not in ("V0", "kappa")}  # fmt: skip
+    spec = SweepSpec(model=args.model, V0=tuple(parse_range(args.V0, args.log)),
+                     kappas=tuple(args.kappa), direction=args.direction,
+                     noise_rate=args.noise_rate, physics=physics, t_point=args.t_point,
+                     cycles=args.cycles)  # fmt: skip
+    rows = run_sweep(spec, args.out, jobs=args.jobs, progress=not args.quiet)
+    if not args.quiet:
+        print(f"wrote {args.out}/sweep.csv ({len(rows)} points)")
+    return 0
 
 
 def _print_table(rows: dict) -> None:
@@ -343,6 +367,26 @@ def build_parser() -> argparse.ArgumentParser:
     a.add_argument("--json", action="store_true", help="print one JSON object")
     _add_detection(a)
     a.set_defaults(func=cmd_analyze)
+
+    w = sub.add_parser("sweep", help="V0 sweep with continuation, both directions, resumable")
+    w.add_argument("--model", default="reduced", help="reduced (default) or pde")
+    w.add_argument("--V0", required=True, help="START:STOP:N pulling speeds")
+    w.add_argument("--log", action="store_true", help="geometric spacing of V0")
+    w.add_argument("--direction", default="both", help="up, down or both (default)")
+    w.add_argument("--kappa", type=float, nargs="+", default=[2.7], help="one chain per kappa")
+    _add_physics(w, leave_out=("V0", "kappa"))
+    w.add_argument("--noise-rate", type=float, default=1e-4, help="noise rate (default 1e-4)")
+    w.add_argument(
+        "--t-point",
+        type=float,
+        default=None,
+        help="run length per point (default: first loading + --cycles cycles)",
+    )
+    w.add_argument("--cycles", type=int, default=3, help="slip cycles per point (default 3)")
+    w.add_argument("--jobs", type=int, default=None, help="parallel chains (default: cores)")
+    w.add_argument("--out", required=True, help="folder of the sweep (resumed if it exists)")
+    w.add_argument("--quiet", action="store_true", help="no progress")
+    w.set_defaults(func=cmd_sweep)
 
     c = sub.add_parser("compare", help="slip statistics of several runs side by side")
     c.add_argument("runs", nargs="+", help="run files (HDF5); differences are against the first")

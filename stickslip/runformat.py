@@ -20,6 +20,10 @@ m_p g/d_p):
 ``/profiles`` (optional)
     ``y`` (depth, 0 at the plate, negative below), ``t`` (snapshot times), ``rho`` and
     ``v`` of shape (len(t), len(y)).
+``/final_state`` (optional)
+    the model's state at the end of the run, from which another run can continue (a V0
+    sweep): for the PDE ``rho``, ``Delta``, ``V``; for the reduced model ``Delta``, ``V``,
+    ``xi``.
 
 Files are written to a temporary name in the same folder and renamed when complete, so a
 failed or interrupted write leaves no file under the final name.
@@ -104,6 +108,7 @@ class Run:
     created: str = ""
     complete: bool = True
     attrs: dict = field(default_factory=dict)
+    final_state: dict[str, np.ndarray] | None = None
 
 
 def package_version() -> str:
@@ -183,6 +188,10 @@ def write_run(path: str | os.PathLike, run: Run) -> Path:
                 prof = h5.create_group("profiles")
                 for name, (units, text) in PROFILE_FIELDS.items():
                     _write_dataset(prof, name, getattr(run.profiles, name), units, text)
+            if run.final_state is not None:
+                state = h5.create_group("final_state")
+                for name, value in run.final_state.items():
+                    state.create_dataset(name, data=np.asarray(value))
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -233,6 +242,9 @@ def read_run(path: str | os.PathLike) -> Run:
             if "profiles" in h5:
                 prof = h5["profiles"]
                 profiles = Profiles(**{n: prof[n][()] for n in PROFILE_FIELDS})
+            final_state = None
+            if "final_state" in h5:
+                final_state = {n: h5["final_state"][n][()] for n in h5["final_state"]}
             known = {
                 "format",
                 "schema_version",
@@ -258,6 +270,7 @@ def read_run(path: str | os.PathLike) -> Run:
                 created=_attr(h5, "created", ""),
                 complete=bool(_attr(h5, "complete", False)),
                 attrs={k: _attr(h5, k) for k in h5.attrs if k not in known},
+                final_state=final_state,
             )
     except RunFileError:
         raise

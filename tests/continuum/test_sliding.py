@@ -89,7 +89,7 @@ def test_stationary_solution_matches_a_long_time_dependent_run():
     started 5 % off the stationary state, with the paper's noise, settles back onto it."""
     p = P.replace(V0=0.5)
     state = steady_sliding(p)
-    start = (state.rho, -state.sigma / p.kappa, 1.05 * p.V0)
+    start = {"rho": state.rho, "Delta": -state.sigma / p.kappa, "V": 1.05 * p.V0}
     run = run_pde(
         p, Noise(rate=1e-4), t_end=1000.0, initial=start, control=StepControl(rtol=1e-6, h_max=1.0)
     )

@@ -1,0 +1,32 @@
+"""Wall time of V0 sweeps (issue 4 target: reduced model, 40 V0 x 2 directions, < 1 minute).
+
+python bench/bench_sweep.py [--model reduced|pde] [--points 40] [--jobs N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+from orchestrate.sweep import SweepSpec, parse_range, run_sweep
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", default="reduced")
+    parser.add_argument("--points", type=int, default=40)
+    parser.add_argument("--jobs", type=int, default=None)
+    args = parser.parse_args()
+    spec = SweepSpec(model=args.model, V0=tuple(parse_range(f"0.001:0.3:{args.points}", True)),
+                     kappas=(2.7,), direction="both")  # fmt: skip
+    with tempfile.TemporaryDirectory() as folder:
+        start = time.perf_counter()
+        rows = run_sweep(spec, folder, jobs=args.jobs, progress=False)
+        wall = time.perf_counter() - start
+    print(f"{args.model} sweep, {len(rows)} points (V0 0.001..0.3, up and down, kappa 2.7): "
+          f"{wall:.1f} s wall (target for reduced, 80 points: < 60 s)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
