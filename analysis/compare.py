@@ -13,11 +13,21 @@ from analysis.slips import slip_statistics
 from stickslip.runformat import Run
 
 STATISTICS = (
-    "regime", "n_slips", "period_mean", "slip_duration_mean", "onset_stress_ratio_mean",
-    "deflection_max_mean", "deflection_min_mean", "deflection_drop_mean",
-    "stress_drop_ratio_mean", "v_max_mean", "v_mean", "stress_ratio_mean", "dilation_mean",
+    "regime",
+    "n_slips",
+    "period_mean",
+    "slip_duration_mean",
+    "onset_stress_ratio_mean",
+    "deflection_max_mean",
+    "deflection_min_mean",
+    "deflection_drop_mean",
+    "stress_drop_ratio_mean",
+    "v_max_mean",
+    "v_mean",
+    "stress_ratio_mean",
+    "dilation_mean",
     "precursor_lead_mean",
-)  # fmt: skip
+)
 
 
 def paper_values(run: Run) -> dict[str, str]:
@@ -56,8 +66,15 @@ def compare_runs(runs: list[Run], **options) -> list[dict]:
                 diffs.append(None)
             else:
                 diffs.append((v - ref) / abs(ref))
-        rows.append({"statistic": name, "values": values, "sem": sems,
-                     "relative_difference": diffs, "paper": paper.get(name)})  # fmt: skip
+        rows.append(
+            {
+                "statistic": name,
+                "values": values,
+                "sem": sems,
+                "relative_difference": diffs,
+                "paper": paper.get(name),
+            }
+        )
     return rows
 
 

@@ -46,13 +46,17 @@ def _keep(t, intervals, min_duration):
 
 
 def hysteresis_intervals(
-    t: np.ndarray, signal: np.ndarray, on: float, off: float | None = None,
+    t: np.ndarray,
+    signal: np.ndarray,
+    on: float,
+    off: float | None = None,
     min_duration: float = 0.0,
-) -> list[tuple[int, int | None]]:  # fmt: skip
+) -> list[tuple[int, int | None]]:
     """Events where ``signal`` rises to ``on`` and until it falls below ``off`` (<= on)."""
     off = on if off is None else off
-    raise_problems([positive("on", on), positive("off", off),
-                    non_negative("min_duration", min_duration)])  # fmt: skip
+    raise_problems(
+        [positive("on", on), positive("off", off), non_negative("min_duration", min_duration)]
+    )
     if off > on:
         raise_problems([f"off = {off!r} is above on = {on!r}; valid range (0, on]"])
     out, active, start = [], False, 0

@@ -124,8 +124,15 @@ def precursor_lead(run: Run, onset: float, since: float, drop: float) -> float:
     return max(0.0, onset - float(t[within[-1]]))
 
 
-def _intervals(run: Run, method: str, v_on: float, v_off: float, min_duration: float,
-               window: float, force_drop: float):  # fmt: skip
+def _intervals(
+    run: Run,
+    method: str,
+    v_on: float,
+    v_off: float,
+    min_duration: float,
+    window: float,
+    force_drop: float,
+):
     s = run.series
     m = float(run.parameters["m"])
     if method == "force":
@@ -163,15 +170,22 @@ def detect_slips(
     if v_off is None:
         v_off = min(float(run.parameters.get("V_tr_off", v_on)), v_on)
     force_drop = 0.01 * m if force_drop is None else force_drop
-    raise_problems([one_of("method", method, METHODS), positive("v_on", v_on),
-                    positive("v_off", v_off), positive("force_drop", force_drop),
-                    non_negative("precursor_drop", precursor_drop),
-                    non_negative("min_duration", min_duration),
-                    non_negative("smooth_window", smooth_window)])  # fmt: skip
+    raise_problems(
+        [
+            one_of("method", method, METHODS),
+            positive("v_on", v_on),
+            positive("v_off", v_off),
+            positive("force_drop", force_drop),
+            non_negative("precursor_drop", precursor_drop),
+            non_negative("min_duration", min_duration),
+            non_negative("smooth_window", smooth_window),
+        ]
+    )
     if v_off > v_on:
         raise_problems([f"v_off = {v_off!r} is above v_on = {v_on!r}; valid range (0, v_on]"])
-    intervals, velocity = _intervals(run, method, v_on, v_off, min_duration, smooth_window,
-                                     force_drop)  # fmt: skip
+    intervals, velocity = _intervals(
+        run, method, v_on, v_off, min_duration, smooth_window, force_drop
+    )
     height = s.extra.get("plate_height")
     events: list[SlipEvent] = []
     for start, stop in intervals:
@@ -208,7 +222,7 @@ def detect_slips(
                 recurrence=math.nan if previous is None else onset - previous.onset,
                 dilation=dilation,
                 precursor_lead=precursor_lead(run, onset, since, precursor_drop),
-            )  # fmt: skip
+            )
         )
     return events
 
@@ -255,8 +269,12 @@ def slip_statistics(run: Run, *, skip: int = 1, **detection) -> dict:
         "dilation": [e.dilation for e in complete],
         "precursor_lead": [e.precursor_lead for e in used],
     }
-    out = {"model": run.model, "regime": regime, "n_slips": len(complete),
-           "n_slips_total": len(events)}  # fmt: skip
+    out = {
+        "model": run.model,
+        "regime": regime,
+        "n_slips": len(complete),
+        "n_slips_total": len(events),
+    }
     for name, values in per_event.items():
         summary = summarize(values)
         out[f"{name}_mean"] = summary.mean

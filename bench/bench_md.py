@@ -92,8 +92,10 @@ def main(argv: list[str] | None = None) -> int:
         ensure_packing(p, cache, threads=2, announce=print)
     bench_dir = Path(load_lammps().__file__).parent / "share" / "lammps" / "bench"
     load = os.getloadavg()
-    print(f"grains {p.grains}, Lx {p.Lx:g}, {p.n_steps} steps (t_end {p.t_end:g}), "
-          f"load average {load[0]:.2f} {load[1]:.2f}")  # fmt: skip
+    print(
+        f"grains {p.grains}, Lx {p.Lx:g}, {p.n_steps} steps (t_end {p.t_end:g}), "
+        f"load average {load[0]:.2f} {load[1]:.2f}"
+    )
 
     times: dict[str, list[float]] = {}
     rates: dict[str, list[float]] = {}

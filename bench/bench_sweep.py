@@ -18,14 +18,20 @@ def main() -> None:
     parser.add_argument("--points", type=int, default=40)
     parser.add_argument("--jobs", type=int, default=None)
     args = parser.parse_args()
-    spec = SweepSpec(model=args.model, V0=tuple(parse_range(f"0.001:0.3:{args.points}", True)),
-                     kappas=(2.7,), direction="both")  # fmt: skip
+    spec = SweepSpec(
+        model=args.model,
+        V0=tuple(parse_range(f"0.001:0.3:{args.points}", True)),
+        kappas=(2.7,),
+        direction="both",
+    )
     with tempfile.TemporaryDirectory() as folder:
         start = time.perf_counter()
         rows = run_sweep(spec, folder, jobs=args.jobs, progress=False)
         wall = time.perf_counter() - start
-    print(f"{args.model} sweep, {len(rows)} points (V0 0.001..0.3, up and down, kappa 2.7): "
-          f"{wall:.1f} s wall (target for reduced, 80 points: < 60 s)")  # fmt: skip
+    print(
+        f"{args.model} sweep, {len(rows)} points (V0 0.001..0.3, up and down, kappa 2.7): "
+        f"{wall:.1f} s wall (target for reduced, 80 points: < 60 s)"
+    )
 
 
 if __name__ == "__main__":

@@ -261,7 +261,8 @@ def run_pde(
     Returns
     -------
     Run
-        Time series at every step and profiles, in the common run format.
+        Time series at every step (with ``rho_surface``, rho at the plate) and profiles, in
+        the common run format.
     """
     raise_problems(
         [
@@ -273,11 +274,11 @@ def run_pde(
     grid = DepthGrid.uniform(params.Ly, dy)
     system = ImplicitGLPlate(params, grid, growth_step=(4.5 * control.rtol) ** (1.0 / 3.0))
     rng = np.random.default_rng(seed)
-    recorder = Recorder(grid.y, profile_interval)
+    recorder = Recorder(grid.y, profile_interval, extra=("rho_surface",))
 
     def record(t: float, y: np.ndarray, phase: int) -> None:
         rho, sigma, Delta, V = system.unpack(y)
-        recorder.add_point(t, Delta, V, sigma, phase)
+        recorder.add_point(t, Delta, V, sigma, phase, rho[0])
         if recorder.wants_profile(t):
             recorder.add_profile(t, rho, velocity_profile(rho, sigma, grid, params.mu_f, params.q))
 

@@ -167,8 +167,11 @@ def ensure_packing(
     command = preparation_command(deck, work / RESTART_NAME, log, np, threads)
     done = subprocess.run(command, cwd=work, capture_output=True, text=True)
     text = log.read_text() if log.exists() else ""
-    failed = [ln.removeprefix("CHECK FAILED: ") for ln in text.splitlines() if
-              ln.startswith("CHECK FAILED: ")]  # fmt: skip
+    failed = [
+        ln.removeprefix("CHECK FAILED: ")
+        for ln in text.splitlines()
+        if ln.startswith("CHECK FAILED: ")
+    ]
     errors = [ln for ln in (text + done.stdout + done.stderr).splitlines() if "ERROR" in ln]
     if failed or errors or done.returncode != 0 or not (work / RESTART_NAME).exists():
         reason = "; ".join(failed + errors) or f"exit status {done.returncode}"

@@ -287,10 +287,23 @@ class MDParameters:
 
     # ------------------------------------------------------------ identity
     PACKING_FIELDS = (
-        "grains", "Lx", "polydispersity", "m", "kn", "kt_ratio", "gamma_n", "gamma_t_ratio",
-        "mu", "dt", "dt_factor", "seed", "pour_fraction", "ke_tol", "settle_chunk",
+        "grains",
+        "Lx",
+        "polydispersity",
+        "m",
+        "kn",
+        "kt_ratio",
+        "gamma_n",
+        "gamma_t_ratio",
+        "mu",
+        "dt",
+        "dt_factor",
+        "seed",
+        "pour_fraction",
+        "ke_tol",
+        "settle_chunk",
         "settle_chunks",
-    )  # fmt: skip
+    )
 
     def packing_key(self) -> dict:
         """The parameters that determine the prepared packing (V0, kappa, t_end do not)."""

@@ -19,7 +19,6 @@ sheared run, which :mod:`orchestrate.shear` does not write.
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import json
 import math
@@ -36,15 +35,11 @@ from analysis import load_run
 from analysis.slips import slip_statistics
 from continuum.parameters import ContinuumParameters, Noise
 from stickslip.runformat import RunFileError, write_run
+from stickslip.sweeptable import write_table
 from stickslip.validation import ParameterError, in_range, one_of, positive, raise_problems
 
 MODELS = ("reduced", "pde")
 DIRECTIONS = ("up", "down", "both")
-COLUMNS = (
-    "model", "kappa", "m", "direction", "index", "V0", "regime", "n_slips", "period_mean",
-    "slip_duration_mean", "V_m", "onset_stress_ratio_mean", "stress_ratio_mean", "v_mean",
-    "t_end", "wall_time_s", "key",
-)  # fmt: skip
 
 
 def parse_range(text: str, log: bool = False) -> np.ndarray:
@@ -54,8 +49,9 @@ def parse_range(text: str, log: bool = False) -> np.ndarray:
         start, stop, n = float(start), float(stop), int(n)
     except ValueError:
         raise ParameterError([f"V0 = {text!r} is not START:STOP:N"]) from None
-    raise_problems([positive("V0 start", start), positive("V0 stop", stop),
-                    in_range("V0 count", n, 1, 10_000)])  # fmt: skip
+    raise_problems(
+        [positive("V0 start", start), positive("V0 stop", stop), in_range("V0 count", n, 1, 10_000)]
+    )
     return np.geomspace(start, stop, n) if log else np.linspace(start, stop, n)
 
 
@@ -84,11 +80,15 @@ class SweepSpec:
     cycles: int = 3
 
     def __post_init__(self) -> None:
-        raise_problems([one_of("model", self.model, MODELS),
-                        one_of("direction", self.direction, DIRECTIONS),
-                        in_range("cycles", self.cycles, 1, 1000),
-                        None if self.t_point is None else positive("t_point", self.t_point),
-                        *(positive("kappa", k) for k in self.kappas)])  # fmt: skip
+        raise_problems(
+            [
+                one_of("model", self.model, MODELS),
+                one_of("direction", self.direction, DIRECTIONS),
+                in_range("cycles", self.cycles, 1, 1000),
+                None if self.t_point is None else positive("t_point", self.t_point),
+                *(positive("kappa", k) for k in self.kappas),
+            ]
+        )
         for V0, kappa in ((self.V0[0], self.kappas[0]), (self.V0[-1], self.kappas[-1])):
             self.parameters(V0, kappa)  # validates the physics before any work
         Noise(rate=self.noise_rate)
@@ -104,8 +104,16 @@ class SweepSpec:
 
 
 def _key(spec: SweepSpec, p: ContinuumParameters, t_end: float, start: str) -> str:
-    text = json.dumps({"model": spec.model, "physics": p.as_dict(), "noise_rate": spec.noise_rate,
-                       "t_end": t_end, "start": start}, sort_keys=True)  # fmt: skip
+    text = json.dumps(
+        {
+            "model": spec.model,
+            "physics": p.as_dict(),
+            "noise_rate": spec.noise_rate,
+            "t_end": t_end,
+            "start": start,
+        },
+        sort_keys=True,
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -148,17 +156,29 @@ def _row(spec, run, direction, index, key) -> dict:
         V_m = float(s.V[s.t >= 0.5 * s.t[-1]].max())
     p = run.parameters
     return {
-        "model": spec.model, "kappa": p["kappa"], "m": p["m"], "direction": direction,
-        "index": index, "V0": p["V0"], "regime": stats["regime"], "n_slips": stats["n_slips"],
-        "period_mean": stats["period_mean"], "slip_duration_mean": stats["slip_duration_mean"],
-        "V_m": V_m, "onset_stress_ratio_mean": stats["onset_stress_ratio_mean"],
-        "stress_ratio_mean": stats["stress_ratio_mean"], "v_mean": stats["v_mean"],
-        "t_end": p["t_end"], "wall_time_s": run.wall_time_s, "key": key,
-    }  # fmt: skip
+        "model": spec.model,
+        "kappa": p["kappa"],
+        "m": p["m"],
+        "direction": direction,
+        "index": index,
+        "V0": p["V0"],
+        "regime": stats["regime"],
+        "n_slips": stats["n_slips"],
+        "period_mean": stats["period_mean"],
+        "slip_duration_mean": stats["slip_duration_mean"],
+        "V_m": V_m,
+        "onset_stress_ratio_mean": stats["onset_stress_ratio_mean"],
+        "stress_ratio_mean": stats["stress_ratio_mean"],
+        "v_mean": stats["v_mean"],
+        "t_end": p["t_end"],
+        "wall_time_s": run.wall_time_s,
+        "key": key,
+    }
 
 
-def run_chain(spec: SweepSpec, folder: str, kappa: float, direction: str, values: list[float],
-              on_point=None) -> list[dict]:  # fmt: skip
+def run_chain(
+    spec: SweepSpec, folder: str, kappa: float, direction: str, values: list[float], on_point=None
+) -> list[dict]:
     """Run (or reuse) the points of one chain in order; returns their table rows.
 
     ``on_point(row, reused)`` is called after each point.
@@ -184,8 +204,9 @@ def run_chain(spec: SweepSpec, folder: str, kappa: float, direction: str, values
                 run = None
         if not reused:
             run = _run_model(spec, p, t_end, state)
-            run.attrs.update({"sweep_direction": direction, "sweep_index": index,
-                              "sweep_start": start})  # fmt: skip
+            run.attrs.update(
+                {"sweep_direction": direction, "sweep_index": index, "sweep_start": start}
+            )
             write_run(path, run)
         row = _row(spec, run, direction, index, key)
         rows.append(row)
@@ -200,27 +221,9 @@ def _chain_task(args):
     return run_chain(spec, folder, kappa, direction, values)
 
 
-def write_table(rows: list[dict], path: Path) -> None:
-    """The sweep table as CSV, written atomically."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
-        writer.writeheader()
-        for row in sorted(rows, key=lambda r: (r["kappa"], r["direction"], r["index"])):
-            writer.writerow(row)
-    os.replace(tmp, path)
-
-
-def read_table(path: str | os.PathLike) -> list[dict]:
-    """Rows of a sweep table, numbers as floats."""
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    text = {"model", "direction", "regime", "key"}
-    return [{k: (v if k in text else float(v)) for k, v in r.items()} for r in rows]
-
-
-def run_sweep(spec: SweepSpec, folder: str | os.PathLike, jobs: int | None = None,
-              progress: bool = True) -> list[dict]:  # fmt: skip
+def run_sweep(
+    spec: SweepSpec, folder: str | os.PathLike, jobs: int | None = None, progress: bool = True
+) -> list[dict]:
     """Run a sweep into ``folder`` (resuming what is there); returns and writes the table."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -242,21 +245,25 @@ def run_sweep(spec: SweepSpec, folder: str | os.PathLike, jobs: int | None = Non
             rows += run_chain(spec, str(folder), kappa, direction, values, report)
     else:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(_chain_task, (spec, str(folder), k, d, v))
-                       for k, d, v in chains]  # fmt: skip
+            futures = [pool.submit(_chain_task, (spec, str(folder), k, d, v)) for k, d, v in chains]
             for future in as_completed(futures):
                 chain_rows = future.result()
                 rows += chain_rows
                 if progress:
                     first = chain_rows[0]
-                    print(f"[sweep] chain kappa = {first['kappa']:g} {first['direction']}: "
-                          f"{len(chain_rows)} points, {time.perf_counter() - start:.0f} s",
-                          file=sys.stderr)  # fmt: skip
+                    print(
+                        f"[sweep] chain kappa = {first['kappa']:g} {first['direction']}: "
+                        f"{len(chain_rows)} points, {time.perf_counter() - start:.0f} s",
+                        file=sys.stderr,
+                    )
     write_table(rows, folder / "sweep.csv")
     return rows
 
 
 def _report(row, reused, done, total, start):
-    print(f"[sweep] {done}/{total} kappa = {row['kappa']:g} {row['direction']} "
-          f"V0 = {row['V0']:.4g}: {row['regime']}{' (reused)' if reused else ''}, "
-          f"{time.perf_counter() - start:.0f} s", file=sys.stderr)  # fmt: skip
+    print(
+        f"[sweep] {done}/{total} kappa = {row['kappa']:g} {row['direction']} "
+        f"V0 = {row['V0']:.4g}: {row['regime']}{' (reused)' if reused else ''}, "
+        f"{time.perf_counter() - start:.0f} s",
+        file=sys.stderr,
+    )

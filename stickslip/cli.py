@@ -65,15 +65,56 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 "needs restart files of the sheared run; valid: reduced, pde"
             ]
         )
-    physics = {attr: getattr(args, attr) for attr, _ in PHYSICS.values()
-               if attr not in ("V0", "kappa")}  # fmt: skip
-    spec = SweepSpec(model=args.model, V0=tuple(parse_range(args.V0, args.log)),
-                     kappas=tuple(args.kappa), direction=args.direction,
-                     noise_rate=args.noise_rate, physics=physics, t_point=args.t_point,
-                     cycles=args.cycles)  # fmt: skip
+    physics = {
+        attr: getattr(args, attr) for attr, _ in PHYSICS.values() if attr not in ("V0", "kappa")
+    }
+    spec = SweepSpec(
+        model=args.model,
+        V0=tuple(parse_range(args.V0, args.log)),
+        kappas=tuple(args.kappa),
+        direction=args.direction,
+        noise_rate=args.noise_rate,
+        physics=physics,
+        t_point=args.t_point,
+        cycles=args.cycles,
+    )
     rows = run_sweep(spec, args.out, jobs=args.jobs, progress=not args.quiet)
     if not args.quiet:
         print(f"wrote {args.out}/sweep.csv ({len(rows)} points)")
+    return 0
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    from analysis.figures import render_all
+    from orchestrate.figure_runs import ensure_figure_runs
+
+    md_runs = {}
+    for V0, path in ((0.01, args.md_run_slow), (0.1, args.md_run_fast)):
+        if path is not None:
+            if not Path(path).is_file():
+                raise ParameterError([f"md run = {path!r} is not a file"])
+            md_runs[V0] = Path(path)
+    out = Path(args.out)
+    say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
+    ensure_figure_runs(out, md_runs, jobs=args.jobs, say=say)
+    captions = render_all(out)
+    (out / "captions.json").write_text(json.dumps(captions, indent=2))
+    if not args.quiet:
+        print(f"wrote {', '.join(sorted(captions))} (PNG and PDF) in {out}")
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from analysis.report import write_report
+
+    folder = Path(args.folder)
+    captions_file = folder / "captions.json"
+    if not captions_file.exists():
+        raise ParameterError(
+            [f"folder = {str(folder)!r} has no figures: run stickslip figures --out {folder} first"]
+        )
+    path = write_report(folder, json.loads(captions_file.read_text()))
+    print(f"wrote {path}")
     return 0
 
 
@@ -387,6 +428,22 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--out", required=True, help="folder of the sweep (resumed if it exists)")
     w.add_argument("--quiet", action="store_true", help="no progress")
     w.set_defaults(func=cmd_sweep)
+
+    f = sub.add_parser("figures", help="the paper's Figs. 1-4 (PNG, PDF), making the runs")
+    f.add_argument("--out", required=True, help="folder (its runs/ are reused)")
+    f.add_argument(
+        "--md-run-slow",
+        default=None,
+        help="MD run file at V0 = 0.01 to use (default: a small run is made)",
+    )
+    f.add_argument("--md-run-fast", default=None, help="MD run file at V0 = 0.1 to use")
+    f.add_argument("--jobs", type=int, default=None, help="parallel sweep chains")
+    f.add_argument("--quiet", action="store_true", help="no progress")
+    f.set_defaults(func=cmd_figures)
+
+    r2 = sub.add_parser("report", help="HTML page: figures and paper-vs-measured table")
+    r2.add_argument("folder", help="folder written by stickslip figures")
+    r2.set_defaults(func=cmd_report)
 
     c = sub.add_parser("compare", help="slip statistics of several runs side by side")
     c.add_argument("runs", nargs="+", help="run files (HDF5); differences are against the first")

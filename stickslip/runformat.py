@@ -15,7 +15,8 @@ m_p g/d_p):
     ``t``, ``x`` (plate position from its start), ``V`` (plate velocity), ``sigma`` (shear
     stress on the plate, negative when it resists), ``F`` (spring force on the plate,
     positive forward), ``Delta`` (spring deflection V0 t - x); optional extras such as
-    ``phase`` (0 stick, 1 slip) or ``xi`` (front depth of the reduced model). Each dataset
+    ``phase`` (0 stick, 1 slip), ``xi`` (front depth of the reduced model), ``rho_surface``
+    (rho at the plate, PDE) or ``plate_height`` (MD). Each dataset
     has ``units`` and ``description`` attributes.
 ``/profiles`` (optional)
     ``y`` (depth, 0 at the plate, negative below), ``t`` (snapshot times), ``rho`` and
@@ -57,6 +58,7 @@ EXTRA_UNITS = {
     "phase": ("1", "0 = stick, 1 = slip"),
     "xi": ("d_p", "depth of the fluidisation front (reduced model)"),
     "plate_height": ("d_p", "height of the plate's centre of mass (MD)"),
+    "rho_surface": ("1", "order parameter at the plate, y = 0 (PDE)"),
 }
 PROFILE_FIELDS = {
     "y": ("d_p", "depth; 0 at the plate, negative below"),

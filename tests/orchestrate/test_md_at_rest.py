@@ -18,8 +18,19 @@ except LammpsUnavailable as err:  # pragma: no cover - depends on the installati
 def test_at_rest_the_plate_stays_the_stress_is_hydrostatic_and_the_layer_stuck(tmp_path):
     """Force balance of everything above a cut: P(y) = W(y) within 10 % (issue 3); the plate
     moves by less than 0.01 d_p; rho >= 0.9 in every profile."""
-    cmd = [sys.executable, "-m", "orchestrate.at_rest", "--grains", "300", "--Lx", "40",
-           "--t-end", "2", "--cache", str(tmp_path)]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "orchestrate.at_rest",
+        "--grains",
+        "300",
+        "--Lx",
+        "40",
+        "--t-end",
+        "2",
+        "--cache",
+        str(tmp_path),
+    ]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     report = json.loads(done.stdout)
     assert len(report["cuts"]) >= 3

@@ -62,10 +62,18 @@ def test_cli_deck_writes_the_decks(tmp_path, capsys):
 def test_rendered_decks_run_standalone_with_lmp_and_mpirun(tmp_path):
     p = MDParameters(V0=0.05, t_end=0.1, **SMALL)
     write_decks(p, tmp_path, outputs="files")
-    subprocess.run([str(LMP), "-in", "in.prepare", "-log", "log.prepare"], cwd=tmp_path,
-                   check=True, capture_output=True)  # fmt: skip
-    subprocess.run([str(LMP), "-in", "in.shear", "-log", "log.shear"], cwd=tmp_path,
-                   check=True, capture_output=True)  # fmt: skip
+    subprocess.run(
+        [str(LMP), "-in", "in.prepare", "-log", "log.prepare"],
+        cwd=tmp_path,
+        check=True,
+        capture_output=True,
+    )
+    subprocess.run(
+        [str(LMP), "-in", "in.shear", "-log", "log.shear"],
+        cwd=tmp_path,
+        check=True,
+        capture_output=True,
+    )
     t, x, V, sigma, F, Delta, h = np.loadtxt(tmp_path / "series.txt").T
     assert len(t) == p.n_steps // p.n_series + 1
     assert F == pytest.approx(p.kappa * Delta, abs=1e-12)
@@ -73,8 +81,12 @@ def test_rendered_decks_run_standalone_with_lmp_and_mpirun(tmp_path):
     assert (tmp_path / "contacts.dump").stat().st_size > 0
     if MPIRUN.exists():
         shutil.move(tmp_path / "series.txt", tmp_path / "series.serial.txt")
-        subprocess.run([str(MPIRUN), "-np", "2", str(LMP), "-in", "in.shear", "-log", "log.2"],
-                       cwd=tmp_path, check=True, capture_output=True)  # fmt: skip
+        subprocess.run(
+            [str(MPIRUN), "-np", "2", str(LMP), "-in", "in.shear", "-log", "log.2"],
+            cwd=tmp_path,
+            check=True,
+            capture_output=True,
+        )
         two = np.loadtxt(tmp_path / "series.txt")
         one = np.loadtxt(tmp_path / "series.serial.txt")
         assert two.shape == one.shape

@@ -31,8 +31,16 @@ def test_collision_time_is_the_duration_of_a_damped_hookean_collision():
         return state[0]
 
     leaves.terminal, leaves.direction = True, -1
-    sol = solve_ivp(rhs, (0, 1), [0.0, v_in], events=leaves, rtol=1e-10, atol=1e-14,
-                    first_step=1e-7, max_step=1e-5)  # fmt: skip
+    sol = solve_ivp(
+        rhs,
+        (0, 1),
+        [0.0, v_in],
+        events=leaves,
+        rtol=1e-10,
+        atol=1e-14,
+        first_step=1e-7,
+        max_step=1e-5,
+    )
     assert sol.t_events[0][0] == pytest.approx(collision_time(kn, gamma_n, m_eff), rel=1e-6)
 
 

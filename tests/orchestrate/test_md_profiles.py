@@ -22,11 +22,15 @@ def test_depth_bins_count_down_from_the_plate():
 def test_profiles_are_fractions_and_means_over_all_samples():
     acc = ProfileAccumulator(DepthBins(1.0, 3))
     # sample 1: bin 0 has 2 contacts (1 stuck), bin 1 has 1 stuck; grains in bins 0, 0, 2
-    acc.add(0.0, np.array([-0.5, -0.7, -1.5]), np.array([True, False, True]),
-            np.array([-0.2, -0.9, -2.5]), np.array([1.0, 3.0, 0.5]))  # fmt: skip
+    acc.add(
+        0.0,
+        np.array([-0.5, -0.7, -1.5]),
+        np.array([True, False, True]),
+        np.array([-0.2, -0.9, -2.5]),
+        np.array([1.0, 3.0, 0.5]),
+    )
     # sample 2: bin 0 has 2 stuck contacts; one grain in bin 0
-    acc.add(1.0, np.array([-0.1, -0.3]), np.array([True, True]),
-            np.array([-0.4]), np.array([5.0]))  # fmt: skip
+    acc.add(1.0, np.array([-0.1, -0.3]), np.array([True, True]), np.array([-0.4]), np.array([5.0]))
     rho, v = acc.profiles(acc.counts)
     assert rho[:2] == pytest.approx([3 / 4, 1.0])
     assert np.isnan(rho[2])

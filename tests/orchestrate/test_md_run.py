@@ -154,8 +154,9 @@ def test_a_second_sheared_run_in_one_process_is_refused(cache, packing):
         "pk = find_packing(p, sys.argv[1]); run_md(p, pk); print('first run done'); "
         "run_md(p, pk)"
     )
-    done = subprocess.run([sys.executable, "-c", script, str(cache)], capture_output=True,
-                          text=True, timeout=300)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(cache)], capture_output=True, text=True, timeout=300
+    )
     assert done.returncode != 0 and "first run done" in done.stdout
     assert "did not restore the contact history" in done.stderr
 

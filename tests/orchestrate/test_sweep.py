@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from orchestrate import sweep
-from orchestrate.sweep import SweepSpec, parse_range, read_table, run_sweep
+from orchestrate.sweep import SweepSpec, parse_range, run_sweep
 from stickslip.cli import main
+from stickslip.sweeptable import read_table
 from stickslip.validation import ParameterError
 
 SPEC = SweepSpec(model="reduced", V0=(0.01, 0.02, 0.05, 0.1), kappas=(2.7,), direction="both")

@@ -1,0 +1,169 @@
+"""``stickslip report DIR``: one HTML page with the figures and a table "paper says / we
+measure / model / resolution" for each number the paper states.
+
+Every measured value is computed here from the run files and sweep table in ``DIR/runs``
+(made by ``stickslip figures``); nothing is typed in except the paper's statements.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from pathlib import Path
+
+from analysis import load_run
+from analysis.slips import slip_statistics
+from continuum.analytic import front_constants
+from continuum.parameters import ContinuumParameters
+from stickslip.sweeptable import read_table
+
+
+def resolution(run) -> str:
+    """The numerical settings of a run, in words."""
+    p = run.parameters
+    if run.model == "pde":
+        steps = f"dt = {p['dt']:g}" if p.get("dt") else f"adaptive rtol = {p['rtol']:g}"
+        return f"dy = {p['dy']:.3g}, {steps}, noise rate {p['noise_rate']:g}"
+    if run.model == "reduced":
+        return f"rtol = {p.get('rtol')}, xi_c = {p['xi_c']:g}, noise rate {p['noise_rate']:g}"
+    return f"{p['grains']} grains, Lx = {p['Lx']:g}, dt = {p['dt']:.3g}, preload {p['preload']:g}"
+
+
+def _fmt(x, digits=4) -> str:
+    return (
+        "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}g}"
+    )
+
+
+def coexistence_window(rows: list[dict], kappa: float) -> tuple[float, float] | None:
+    """The V0 range where the up branch stick-slips and the down branch slides."""
+    up = {r["V0"]: r["regime"] for r in rows if r["kappa"] == kappa and r["direction"] == "up"}
+    down = {r["V0"]: r["regime"] for r in rows if r["kappa"] == kappa and r["direction"] == "down"}
+    both = sorted(v for v in up if up[v] == "stick-slip" and down.get(v) == "sliding")
+    return (both[0], both[-1]) if both else None
+
+
+def table_rows(runs: Path) -> list[dict]:
+    """One row per number the paper states."""
+    rows = []
+
+    def add(paper, measured, model, res, note=""):
+        rows.append(
+            {"paper": paper, "measured": measured, "model": model, "resolution": res, "note": note}
+        )
+
+    p = ContinuumParameters()
+    C0, C1 = front_constants(p)
+    add(
+        "C0 = 12.65, C1 = 326.4",
+        f"C0 = {C0:.4g}, C1 = {C1:.4g}",
+        "closed form",
+        "exact",
+        "computed from the GL parameters",
+    )
+    stats = {}
+    for name in ("fig2_pde_V0.01", "fig2_reduced_V0.01", "md_V0.01"):
+        run = load_run(runs / f"{name}.h5")
+        stats[name] = (run, slip_statistics(run))
+    for run, s in stats.values():
+        add(
+            "slip onset at delta(0) = |sigma|/m ~ 0.32 (V0 = 0.01)",
+            _fmt(s["onset_stress_ratio_mean"]),
+            run.model,
+            resolution(run),
+            {
+                "pde": "above the stuck state's linear threshold 0.3534; weak noise cannot "
+                "undercut it (README)",
+                "reduced": "its growth rate ignores diffusion and the depth dependence",
+                "md": "small system; one event per few hundred time units",
+            }[run.model],
+        )
+    for name in ("fig2_pde_V0.01", "fig2_reduced_V0.01"):
+        run, s = stats[name]
+        add(
+            "T_slip ~ 8 at V0 = 0.01",
+            _fmt(s["slip_duration_mean"]),
+            run.model,
+            resolution(run),
+            "the printed Eq. 10 gives ~8; the derived one ~8.9",
+        )
+    slow = load_run(runs / "fig3_eps0.02.h5")
+    s = slip_statistics(slow, skip=0)
+    add(
+        "T_slip -> pi/omega as V0 -> 0 (pi/omega = 8.55)",
+        f"{_fmt(s['slip_duration_mean'])} at V0 = 0.001",
+        "pde",
+        resolution(slow),
+        "the stress is not constant in a slip, which Eq. 10 assumes",
+    )
+    sweep = read_table(runs / "sweeps" / "sweep.csv")
+    window = coexistence_window(sweep, 2.7)
+    add(
+        "discontinuous transition with a coexistence window in V0 (kappa = 2.7)",
+        "none found"
+        if window is None
+        else f"both branches for V0 in [{window[0]:g}, {window[1]:g}]",
+        "pde",
+        f"sweep of {len({r['V0'] for r in sweep})} V0 values, up from rest, down from "
+        "steady sliding",
+        "linear stability: sliding stable above V0 = 0.229 (README)",
+    )
+    drops = []
+    for xi_lo, xi_hi in ((1e-8, 1e-7), (1e-7, 1e-6), (1e-6, 1e-5), (1e-5, 1e-4)):
+        lo = slip_statistics(load_run(runs / f"fig1a_k2.7_xi{xi_lo:g}.h5"))["period_mean"]
+        hi = slip_statistics(load_run(runs / f"fig1a_k2.7_xi{xi_hi:g}.h5"))["period_mean"]
+        drops.append(lo - hi)
+    add(
+        "period ~ log(1/xi) (V0 = 0.2)",
+        "drops per decade of xi: " + ", ".join(_fmt(d, 3) for d in drops),
+        "pde",
+        "adaptive rtol = 1e-5, 150 time units per xi",
+        "equal drops = logarithmic",
+    )
+    md, s = stats["md_V0.01"]
+    bound = md.parameters["m"] * 0.25 / md.parameters["kappa"]
+    add(
+        "MD: the deflection falls below m g delta*/kappa after a slip",
+        f"|Delta| after slips {_fmt(s['deflection_min_mean'])} (m delta*/kappa = {bound:.3g})",
+        "md",
+        resolution(md),
+    )
+    add(
+        "MD: dilation of the layer lets the plate slip farther",
+        f"plate rises {_fmt(s['dilation_mean'])} d_p in a slip",
+        "md",
+        resolution(md),
+    )
+    return rows
+
+
+def write_report(folder: str | Path, captions: dict[str, str] | None = None) -> Path:
+    """Write ``folder/report.html`` from the figures and runs in ``folder``."""
+    folder = Path(folder)
+    rows = table_rows(folder / "runs")
+    parts = [
+        "<!doctype html><meta charset='utf-8'><title>stickslip report</title>",
+        "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}"
+        "td,th{border:1px solid #aaa;padding:4px}table{border-collapse:collapse}</style>",
+        "<h1>Stick-slip of a granular layer: paper against measurement</h1>",
+        "<table><tr><th>paper says</th><th>we measure</th><th>model</th>"
+        "<th>resolution</th><th>note</th></tr>",
+    ]
+    for r in rows:
+        parts.append(
+            "<tr>"
+            + "".join(
+                f"<td>{html.escape(str(r[k]))}</td>"
+                for k in ("paper", "measured", "model", "resolution", "note")
+            )
+            + "</tr>"
+        )
+    parts.append("</table>")
+    captions = captions or {}
+    for name in ("fig1", "fig2", "fig3", "fig4"):
+        if (folder / f"{name}.png").exists():
+            parts.append(f"<h2>{name}</h2><img src='{name}.png' style='max-width:100%'>")
+            parts.append(f"<p>{html.escape(captions.get(name, ''))}</p>")
+    path = folder / "report.html"
+    path.write_text("\n".join(parts))
+    return path

@@ -1,0 +1,77 @@
+"""The figure panels draw the runs' own data, with labelled units; the report's table."""
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from analysis.figures import panels
+from analysis.report import coexistence_window
+from analysis.slips import detect_slips, slip_statistics
+from continuum.parameters import ContinuumParameters, Noise
+from continuum.pde import run_pde
+from continuum.sliding import steady_sliding
+from orchestrate.sweep import SweepSpec, run_sweep
+
+P = ContinuumParameters(kappa=10.0)
+
+
+@pytest.fixture(scope="module")
+def stick_slip():
+    return run_pde(P, Noise(rate=1e-4), t_end=112.0)
+
+
+def test_profiles_panel(tmp_path):
+    p = ContinuumParameters(V0=0.2)
+    s = steady_sliding(p)
+    run = run_pde(
+        p,
+        Noise(rate=1e-4),
+        t_end=5.0,
+        initial={"rho": s.rho, "Delta": -s.sigma / p.kappa, "V": p.V0},
+    )
+    fig, ax = plt.subplots()
+    panels.sliding_profiles(ax, run)
+    rho_line, v_line = ax.lines
+    np.testing.assert_allclose(rho_line.get_xdata(), s.rho, atol=1e-3)
+    assert v_line.get_xdata()[0] == pytest.approx(1.0)
+    assert "d_p" in ax.get_ylabel()
+    plt.close(fig)
+
+
+def test_time_panels(stick_slip):
+    fig, axes = plt.subplots(5)
+    panels.deflection(axes[0], stick_slip, "x", t_span=50.0)
+    t = stick_slip.series.t
+    assert axes[0].lines[0].get_xdata().min() >= t[-1] - 50.0
+    panels.slip_structure(axes[1:4], stick_slip)
+    slip = detect_slips(stick_slip)[0]
+    assert axes[1].lines[0].get_ydata().max() == pytest.approx(slip.v_max, rel=1e-6)
+    assert "sqrt" in axes[1].get_ylabel() and "m_p" in axes[3].get_ylabel()
+    mesh = panels.order_parameter_spacetime(axes[4], stick_slip)
+    assert mesh.get_array().min() < 0.9 < mesh.get_array().max() <= 1.0
+    plt.close(fig)
+
+
+def test_period_and_loop_panels(stick_slip):
+    other = run_pde(P.replace(eps=0.1), Noise(rate=1e-4), t_end=112.0)
+    fig, (ax_a, ax_b) = plt.subplots(2)
+    panels.period_vs_noise(ax_a, {10.0: [(1e-6, stick_slip), (1e-5, other)]})
+    np.testing.assert_allclose(
+        ax_a.lines[0].get_ydata(), [slip_statistics(r)["period_mean"] for r in (stick_slip, other)]
+    )
+    panels.stress_velocity_loop(ax_b, {0.02: stick_slip, 0.1: other})
+    assert len(ax_b.lines) == 2
+    plt.close(fig)
+
+
+def test_sweep_panel_and_coexistence_window(tmp_path):
+    spec = SweepSpec(model="reduced", V0=(0.01, 0.02, 0.05, 0.1), kappas=(2.7,))
+    rows = run_sweep(spec, tmp_path, jobs=1, progress=False)
+    fig, ax = plt.subplots()
+    panels.peak_velocity_vs_V0(ax, rows)
+    assert len(ax.lines) == 3  # up, down, V_m = V0
+    plt.close(fig)
+    window = coexistence_window(rows, 2.7)
+    up = {r["V0"]: r["regime"] for r in rows if r["direction"] == "up"}
+    assert window is not None and up[window[0]] == "stick-slip"
+    assert coexistence_window(rows, 10.0) is None
