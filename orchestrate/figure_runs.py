@@ -163,6 +163,6 @@ def ensure_figure_runs(
         _md(V0, runs, md_runs.get(V0), say)
     V0s = (0.01, 0.02, 0.04, 0.07, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4)
     say("PDE V0 sweeps for Fig. 1b (three kappa, both directions; resumable)")
-    spec = SweepSpec(model="pde", V0=V0s, kappas=KAPPAS, direction="both", cycles=3)
+    spec = SweepSpec(model="pde", V0=V0s, kappas=KAPPAS, direction="both", cycles=3, t_min=800.0)
     run_sweep(spec, runs / "sweeps", jobs=jobs, progress=False)
     return runs

@@ -36,7 +36,14 @@ from analysis.slips import slip_statistics
 from continuum.parameters import ContinuumParameters, Noise
 from stickslip.runformat import RunFileError, write_run
 from stickslip.sweeptable import write_table
-from stickslip.validation import ParameterError, in_range, one_of, positive, raise_problems
+from stickslip.validation import (
+    ParameterError,
+    in_range,
+    non_negative,
+    one_of,
+    positive,
+    raise_problems,
+)
 
 MODELS = ("reduced", "pde")
 DIRECTIONS = ("up", "down", "both")
@@ -68,7 +75,8 @@ def point_duration(p: ContinuumParameters, cycles: int = 3) -> float:
 @dataclass(frozen=True)
 class SweepSpec:
     """What a sweep runs. ``physics`` holds the ContinuumParameters fields except V0 and
-    kappa; ``t_point`` None means :func:`point_duration`."""
+    kappa; ``t_point`` None means :func:`point_duration`, at least ``t_min`` (near the loss
+    of stability of sliding, oscillations decay over hundreds of time units)."""
 
     model: str
     V0: tuple[float, ...]
@@ -78,6 +86,7 @@ class SweepSpec:
     physics: dict = field(default_factory=dict)
     t_point: float | None = None
     cycles: int = 3
+    t_min: float = 0.0
 
     def __post_init__(self) -> None:
         raise_problems(
@@ -86,6 +95,7 @@ class SweepSpec:
                 one_of("direction", self.direction, DIRECTIONS),
                 in_range("cycles", self.cycles, 1, 1000),
                 None if self.t_point is None else positive("t_point", self.t_point),
+                non_negative("t_min", self.t_min),
                 *(positive("kappa", k) for k in self.kappas),
             ]
         )
@@ -189,7 +199,7 @@ def run_chain(
     state, start = None, None
     for index, V0 in enumerate(values):
         p = spec.parameters(V0, kappa)
-        t_end = spec.t_point or point_duration(p, spec.cycles)
+        t_end = spec.t_point or max(point_duration(p, spec.cycles), spec.t_min)
         if index == 0:
             state, start = _first_state(spec, p, direction)
         key = _key(spec, p, t_end, start)

@@ -77,6 +77,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         physics=physics,
         t_point=args.t_point,
         cycles=args.cycles,
+        t_min=args.t_min,
     )
     rows = run_sweep(spec, args.out, jobs=args.jobs, progress=not args.quiet)
     if not args.quiet:
@@ -424,6 +425,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="run length per point (default: first loading + --cycles cycles)",
     )
     w.add_argument("--cycles", type=int, default=3, help="slip cycles per point (default 3)")
+    w.add_argument("--t-min", type=float, default=0.0, help="least run length per point")
     w.add_argument("--jobs", type=int, default=None, help="parallel chains (default: cores)")
     w.add_argument("--out", required=True, help="folder of the sweep (resumed if it exists)")
     w.add_argument("--quiet", action="store_true", help="no progress")

@@ -39,7 +39,8 @@ def _save(fig, folder: Path, name: str) -> list[Path]:
 
 
 def fig1(runs: Path, out: Path) -> str:
-    fig, (ax, ax_a, ax_b) = plt.subplots(1, 3, figsize=(14, 4.2))
+    fig, (ax, ax_a, ax_b) = plt.subplots(1, 3, figsize=(15, 4.4))
+    fig.subplots_adjust(wspace=0.35)
     sliding = load_run(runs / "fig1_sliding.h5")
     panels.sliding_profiles(ax, sliding)
     ax.set_title(r"$V_0 = 0.2$: stationary sliding (PDE)")
@@ -62,7 +63,7 @@ def fig1(runs: Path, out: Path) -> str:
 
 
 def fig2(runs: Path, out: Path) -> str:
-    fig, axes = plt.subplots(3, 2, figsize=(12, 8), sharex="col")
+    fig, axes = plt.subplots(3, 2, figsize=(12, 8))
     md = {V0: load_run(runs / f"md_V{V0:g}.h5") for V0 in (0.01, 0.1)}
     for col, (V0, span) in enumerate(((0.01, 300.0), (0.1, 100.0))):
         panels.deflection(
@@ -111,11 +112,11 @@ def fig3(runs: Path, out: Path) -> str:
 def fig4(runs: Path, out: Path) -> str:
     fig, (ax_c, ax_md) = plt.subplots(1, 2, figsize=(13, 4.2))
     mesh = panels.order_parameter_spacetime(ax_c, load_run(runs / "fig2_pde_V0.01.h5"))
-    fig.colorbar(mesh, ax=ax_c, label=r"$\rho$")
+    fig.colorbar(mesh, ax=ax_c, label=r"$1 - \rho$")
     ax_c.set_title(r"(a) continuum (PDE), $V_0 = 0.01$")
     md = load_run(runs / "md_V0.01.h5")
     mesh = panels.order_parameter_spacetime(ax_md, md, depth=100.0)
-    fig.colorbar(mesh, ax=ax_md, label=r"$\rho$ (non-sliding contacts)")
+    fig.colorbar(mesh, ax=ax_md, label=r"$1 - \rho$ (sliding contacts)")
     ax_md.set_title(r"(b) MD, $V_0 = 0.01$")
     fig.tight_layout()
     _save(fig, out, "fig4")

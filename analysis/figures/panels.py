@@ -127,7 +127,10 @@ def stress_velocity_loop(ax, runs: dict[float, Run]) -> None:
 def order_parameter_spacetime(
     ax, run: Run, before: float = 30.0, after: float = 20.0, depth: float = 12.0
 ):
-    """Fig. 4: rho(y, t) around the last complete slip (colour), depth down to ``depth``."""
+    """Fig. 4: 1 - rho(y, t) around the last complete slip, on a log colour scale (so the
+    precursor, a deficit growing long before the slip, shows beside the slip itself)."""
+    from matplotlib.colors import LogNorm
+
     slips = [e for e in detect_slips(run) if e.complete]
     prof = run.profiles
     if slips:
@@ -136,8 +139,14 @@ def order_parameter_spacetime(
     else:
         keep = np.ones(prof.t.size, dtype=bool)
     rows = prof.y >= -depth
+    deficit = np.clip(1.0 - prof.rho[keep][:, rows].T.astype(float), 1e-5, 1.0)
     mesh = ax.pcolormesh(
-        prof.t[keep], prof.y[rows], prof.rho[keep][:, rows].T, shading="nearest", cmap="viridis"
+        prof.t[keep],
+        prof.y[rows],
+        deficit,
+        shading="nearest",
+        cmap="magma",
+        norm=LogNorm(vmin=1e-5, vmax=1.0),
     )
     ax.set_xlabel(T_UNIT)
     ax.set_ylabel(r"$y$ [$d_p$]")

@@ -48,7 +48,8 @@ def test_time_panels(stick_slip):
     assert axes[1].lines[0].get_ydata().max() == pytest.approx(slip.v_max, rel=1e-6)
     assert "sqrt" in axes[1].get_ylabel() and "m_p" in axes[3].get_ylabel()
     mesh = panels.order_parameter_spacetime(axes[4], stick_slip)
-    assert mesh.get_array().min() < 0.9 < mesh.get_array().max() <= 1.0
+    deficit = mesh.get_array()  # 1 - rho, clipped to [1e-5, 1] for the log scale
+    assert deficit.min() >= 1e-5 and deficit.max() > 0.1
     plt.close(fig)
 
 
