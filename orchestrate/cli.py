@@ -164,16 +164,18 @@ def _run_md(args: argparse.Namespace, p: MDParameters, out: Path) -> int:
     except (LammpsError, LammpsUnavailable) as err:
         print(f"stickslip md: error: {err}", file=sys.stderr)
         return 1
-    if run is None:
-        return 0
-    if progress is not None:
-        progress.done()
-    run.attrs["command"] = command
-    write_run(out, run)
-    say(
-        f"wrote {out} (md, {len(run.series.t)} samples, {len(run.profiles.t)} profiles, "
-        f"t_end = {run.series.t[-1]:g}, {run.wall_time_s:.1f} s)"
-    )
+    if run is not None:  # rank 0
+        if progress is not None:
+            progress.done()
+        run.attrs["command"] = command
+        write_run(out, run)
+        say(
+            f"wrote {out} (md, {len(run.series.t)} samples, {len(run.profiles.t)} profiles, "
+            f"t_end = {run.series.t[-1]:g}, {run.wall_time_s:.1f} s)"
+        )
+    # the other ranks wait for the file, then all end MPI before exiting (mpi.finalize)
+    mpi.barrier()
+    mpi.finalize()
     return 0
 
 

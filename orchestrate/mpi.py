@@ -77,3 +77,17 @@ def barrier() -> None:
     """Wait until every rank gets here (nothing to do on one rank)."""
     if size() > 1:
         _lib().MPI_Barrier(ctypes.c_int(MPI_COMM_WORLD))
+
+
+def finalize() -> None:
+    """End MPI on this rank, if LAMMPS started it and it is not ended yet.
+
+    A rank that exits without MPI_Finalize is taken by MPICH's launcher for a failure, and
+    the other ranks are killed: rank 0 could be killed while it writes the run file.
+    """
+    if mpi_library() is None or not _initialized():
+        return
+    done = ctypes.c_int(0)
+    _lib().MPI_Finalized(ctypes.byref(done))
+    if not done.value:
+        _lib().MPI_Finalize()
