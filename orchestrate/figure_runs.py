@@ -9,7 +9,8 @@ and sweep that :mod:`analysis.figures` and :mod:`analysis.report` read:
 ``sweeps/kappa{kappa}``     PDE V0 sweeps 0.01 .. 0.4, up from rest and down from sliding
 ``fig2_{model}_V{V0}``      PDE and reduced at V0 = 0.01 and 0.1 (also Fig. 4 and the report)
 ``fig3_eps{eps}``           PDE at V0 = 0.001, eps = 0.02 and 0.1 (one slip)
-``md_V{V0}``                MD at V0 = 0.01 and 0.1: a given file, else a small run (below)
+``md_V{V0}``                MD at V0 = 0.01 and 0.1: a given file, else the repository's
+                            ``data/md/md3000_V{V0}.h5``, else a small run (below)
 ==========================  ===============================================================
 
 The reduced model answers none of the Fig. 1 panels (it has no stick-slip at V0 = 0.2 and
@@ -41,6 +42,7 @@ from stickslip.runformat import RunFileError, write_run
 KAPPAS = (2.7, 10.0, 20.0)
 NOISES = (1e-8, 1e-7, 1e-6, 1e-5, 1e-4)  # xi per step of 0.01
 SMALL_MD = {"grains": 500, "Lx": 50.0, "preload": 0.25, "seed": 1}
+DATA = Path(__file__).resolve().parent.parent / "data" / "md"  # runs kept in the repository
 MD_T_END = {0.01: 250.0, 0.1: 100.0}
 
 
@@ -98,6 +100,9 @@ def _reduced(name, folder, say, *, t_end, **physics):
 
 def _md(V0: float, folder: Path, given: Path | None, say) -> Path:
     path = folder / f"md_V{V0:g}.h5"
+    kept = DATA / f"md3000_V{V0:g}.h5"
+    if given is None and kept.exists():
+        given = kept
     if given is not None:
         if given.resolve() != path.resolve():
             shutil.copyfile(given, path)
