@@ -90,15 +90,6 @@ def slip_duration_as_printed(sigma_max: float, sigma_slip: float, p: ContinuumPa
     return 2.0 / w * math.atan(w * (sigma_max - sigma_slip) / (p.kappa * p.V0))
 
 
-def linear_growth_rate(sigma: float, p: ContinuumParameters) -> float:
-    """The paper's growth rate of small perturbations of rho = 1 at the surface,
-    lambda = [rho_*^2 A (sigma^2/m^2 - delta_*^2) - (1 - rho_*)^2]/eps (the exponential of
-    Eq. 2 to first order)."""
-    return (
-        p.rho_star**2 * p.A * ((sigma / p.m) ** 2 - p.delta_star**2) - (1 - p.rho_star) ** 2
-    ) / p.eps
-
-
 def summary(p: ContinuumParameters) -> dict[str, float]:
     """The constants of the theory for parameters ``p``, all computed."""
     C0, C1 = front_constants(p)

@@ -291,6 +291,3 @@ def run_reduced(
     )
     run.final_state = {"Delta": y_end[0], "V": y_end[1], "xi": system.depth(y_end[2], mode_end[1])}
     return run
-
-
-__all__ = ["ReducedFrontModel", "run_reduced", "SLIP", "STICK"]
