@@ -39,13 +39,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
-from stickslip.validation import in_range, raise_problems
-
-
-class StepFailure(RuntimeError):
-    """Newton's method did not converge for a time step."""
+from continuum.stepping import (
+    SAFETY,
+    Stats,
+    StepControl,
+    StepFailure,
+    first_crossing,
+    land_on_switch,
+)
 
 
 def bdf_coefficients(h: float, h_prev: float | None) -> tuple[float, float, float]:
@@ -57,57 +59,6 @@ def bdf_coefficients(h: float, h_prev: float | None) -> tuple[float, float, floa
         return 1.0, 0.0, 1.0
     w = h / h_prev
     return (1 + w) ** 2 / (1 + 2 * w), -(w**2) / (1 + 2 * w), (1 + w) / (1 + 2 * w)
-
-
-@dataclass(frozen=True)
-class StepControl:
-    """How the time step is chosen.
-
-    Attributes
-    ----------
-    dt : float or None
-        Fixed time step. None: adaptive steps.
-    rtol : float
-        Adaptive: local error allowed per step, relative to the watched observables.
-    h_max : float
-        Adaptive: the longest step.
-    h_restart : float
-        Adaptive: the first step after a switch.
-    """
-
-    dt: float | None = None
-    rtol: float = 1e-5
-    h_max: float = 0.3
-    h_restart: float = 1e-3
-
-    def __post_init__(self) -> None:
-        raise_problems(
-            [
-                None if self.dt is None else in_range("dt", self.dt, 0.0, 10.0, low_open=True),
-                in_range("rtol", self.rtol, 0.0, 0.1, low_open=True),
-                in_range("h_max", self.h_max, 0.0, 1000.0, low_open=True),
-                in_range("h_restart", self.h_restart, 0.0, 1.0, low_open=True),
-            ]
-        )
-
-    @property
-    def adaptive(self) -> bool:
-        return self.dt is None
-
-    def as_dict(self) -> dict:
-        if self.adaptive:
-            return {"dt": None, "rtol": self.rtol, "h_max": self.h_max}
-        return {"dt": self.dt, "rtol": None, "h_max": None}
-
-
-SAFETY = 0.8  # adaptive steps aim at this fraction of the tolerance
-
-
-@dataclass
-class Stats:
-    steps: int = 0
-    rejected: int = 0
-    switches: int = 0
 
 
 class _History:
@@ -213,10 +164,6 @@ def _solve(system, past: _History, h, push, mode):
     return system.solve(h, beta, history, guess, mode, push)
 
 
-def _sign(x: float) -> int:
-    return (x > 0) - (x < 0)
-
-
 def _step(system, past: _History, h, push, mode, control):
     """One step, landing on a switch if it crosses one.
 
@@ -233,32 +180,19 @@ def _step(system, past: _History, h, push, mode, control):
             return y_new, h, err, mode, obs, None
     g0 = past.switch
     g1 = system.switch_values(y_new, mode)
-    crossed = [k for k in range(len(g0)) if _sign(g1[k]) != _sign(g0[k])]
-    if not crossed:
+    k = first_crossing(g0, g1)
+    if k is None:
         if obs is None:
             obs = system.error_observables(y_new, mode)[0]
         return y_new, h, err, mode, obs, g1
-    # The first switch crossed (by linear interpolation), then regula falsi on the fraction.
-    k = min(crossed, key=lambda i: g0[i] / (g0[i] - g1[i]))
-    lo, g_lo, hi, g_hi = 0.0, g0[k], 1.0, g1[k]
-    best, best_theta = y_new, 1.0
-    for _ in range(40):
-        theta = lo - g_lo * (hi - lo) / (g_hi - g_lo)
-        theta = min(max(theta, lo + 0.02 * (hi - lo)), hi - 0.02 * (hi - lo))
-        scaled = None if push is None else theta * push
-        try:
-            trial = _solve(system, past, theta * h, scaled, mode)
-        except StepFailure:
-            hi = theta  # no solution this far: the crossing lies closer
-            continue
-        g = system.switch_values(trial, mode)[k]
-        if _sign(g) == _sign(g_hi):
-            hi, g_hi, best, best_theta = theta, g, trial, theta
-        else:
-            lo, g_lo = theta, g
-        if abs(g_hi) <= 1e-9 * max(1.0, abs(g0[k])) or (hi - lo) * h < 1e-12:
-            break
-    return best, best_theta * h, err, system.mode_after(mode, k), None, None
+
+    def retake(theta: float):
+        return _solve(system, past, theta * h, None if push is None else theta * push, mode)
+
+    best, theta = land_on_switch(
+        retake, lambda y: system.switch_values(y, mode)[k], g0[k], y_new, g1[k], h
+    )
+    return best, theta * h, err, system.mode_after(mode, k), None, None
 
 
 def _error(past: _History, h: float, values, ref, rtol: float) -> float | None:
@@ -266,29 +200,41 @@ def _error(past: _History, h: float, values, ref, rtol: float) -> float | None:
 
     From the last divided difference of the watched observables over the step's points:
     the third for BDF2 (LTE = (a1 h^3 + a2 (h + h_prev)^3) [y_{n+1}, .., y_{n-2}]), the
-    second (h^2 [y_{n+1}, y_n, y_{n-1}]) while fewer than four points exist.
+    second (h^2 [y_{n+1}, y_n, y_{n-1}]) while fewer than four points exist. The highest
+    divided difference is sum_i y_i / prod_{j != i} (t_i - t_j), written out for three and
+    four points (this runs once per step of the three-variable reduced model).
     """
-    if len(past.ts) < 2:
+    ts, obs = past.ts, past.obs
+    if len(ts) < 2:
         return None
-    t = past.ts[-3:] + [past.ts[-1] + h]
-    points = past.obs[-3:] + [values]
-    # the highest divided difference is sum_i y_i / prod_{j != i} (t_i - t_j)
-    weights = []
-    for i, ti in enumerate(t):
-        prod = 1.0
-        for j, tj in enumerate(t):
-            if j != i:
-                prod *= ti - tj
-        weights.append(1.0 / prod)
-    if len(t) == 4:
-        a1, a2, _ = bdf_coefficients(h, t[-2] - t[-3])
-        factor = a1 * h**3 + a2 * (t[-1] - t[-3]) ** 3
-    else:
+    t_new = ts[-1] + h
+    if len(ts) == 2:
+        (t1, t2), (p1, p2), t3 = ts, obs, t_new
+        weights = (
+            1.0 / ((t1 - t2) * (t1 - t3)),
+            1.0 / ((t2 - t1) * (t2 - t3)),
+            1.0 / ((t3 - t1) * (t3 - t2)),
+        )
+        points = (p1, p2, values)
         factor = h * h
+    else:
+        t0, t1, t2, t3 = ts[-3], ts[-2], ts[-1], t_new
+        p0, p1, p2 = obs[-3:]
+        weights = (
+            1.0 / ((t0 - t1) * (t0 - t2) * (t0 - t3)),
+            1.0 / ((t1 - t0) * (t1 - t2) * (t1 - t3)),
+            1.0 / ((t2 - t0) * (t2 - t1) * (t2 - t3)),
+            1.0 / ((t3 - t0) * (t3 - t1) * (t3 - t2)),
+        )
+        points = (p0, p1, p2, values)
+        a1, a2, _ = bdf_coefficients(h, t2 - t1)
+        factor = a1 * h**3 + a2 * (t3 - t1) ** 3
     worst = 0.0
-    for c, (v, r) in enumerate(zip(values, ref, strict=True)):
-        d = sum(w * y[c] for w, y in zip(weights, points, strict=True))
-        e = abs(factor * d) / (rtol * (abs(v) + r))
+    for c in range(len(values)):
+        d = 0.0
+        for w, y in zip(weights, points, strict=True):
+            d += w * y[c]
+        e = abs(factor * d) / (rtol * (abs(values[c]) + ref[c]))
         if not e <= worst:  # also catches nan
             worst = e if math.isfinite(e) else math.inf
     return worst

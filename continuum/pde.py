@@ -40,7 +40,7 @@ import time
 import numpy as np
 from scipy.linalg.lapack import dgtsv, dstebz
 
-from continuum.bdf2 import StepControl, StepFailure, integrate
+from continuum.bdf2 import integrate
 from continuum.order_parameter import DepthGrid, reaction_with_derivatives
 from continuum.parameters import ContinuumParameters, Noise
 from continuum.plate import (
@@ -53,6 +53,7 @@ from continuum.plate import (
     velocity_profile,
 )
 from continuum.recording import Recorder
+from continuum.stepping import StepControl, StepFailure
 from stickslip.runformat import Run
 from stickslip.validation import in_range, positive, raise_problems
 

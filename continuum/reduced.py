@@ -43,10 +43,11 @@ import math
 import time
 
 from continuum.analytic import fluid_root_equal_spacing, front_constants
-from continuum.bdf2 import StepControl, StepFailure, integrate
+from continuum.bdf2 import integrate
 from continuum.parameters import ContinuumParameters, Noise
 from continuum.plate import SLIP, STICK, phase_after_switch, switch_value
 from continuum.recording import Recorder
+from continuum.stepping import StepControl, StepFailure
 from stickslip.runformat import Run
 from stickslip.validation import in_range, positive, raise_problems
 

@@ -155,7 +155,7 @@ def cmd_constants(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------- continuum
 def _noise_and_control(args: argparse.Namespace):
     """The noise rate and the step control the noise options ask for (see README)."""
-    from continuum.bdf2 import StepControl
+    from continuum.stepping import StepControl
     from continuum.parameters import NOISE_REFERENCE_DT, PAPER_NOISE, Noise
 
     if args.noise is not None and args.noise_rate is not None:

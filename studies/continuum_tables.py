@@ -20,11 +20,11 @@ import numpy as np
 
 from analysis.slips import detect_slips, slip_statistics
 from continuum.analytic import slip_duration, slip_duration_as_printed, slip_stress, summary
-from continuum.bdf2 import StepControl
 from continuum.parameters import ContinuumParameters, Noise
 from continuum.pde import run_pde
 from continuum.reduced import run_reduced
 from continuum.sliding import leading_eigenvalue, stability_threshold, steady_sliding
+from continuum.stepping import StepControl
 from continuum.stuck_state import stuck_threshold
 
 P = ContinuumParameters()

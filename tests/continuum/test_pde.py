@@ -7,10 +7,10 @@ import pytest
 
 from analysis.slips import detect_slips, slip_statistics
 from continuum.analytic import slip_duration
-from continuum.bdf2 import StepControl
 from continuum.order_parameter import fluid_roots
 from continuum.parameters import ContinuumParameters, Noise
 from continuum.pde import run_pde
+from continuum.stepping import StepControl
 from continuum.stuck_state import stuck_threshold
 
 P = ContinuumParameters()

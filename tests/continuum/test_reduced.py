@@ -7,9 +7,9 @@ import pytest
 
 from analysis.slips import detect_slips
 from continuum.analytic import slip_duration
-from continuum.bdf2 import StepControl
 from continuum.parameters import ContinuumParameters, Noise
 from continuum.reduced import run_reduced
+from continuum.stepping import StepControl
 from stickslip.validation import ParameterError
 
 P = ContinuumParameters()

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from continuum.bdf2 import StepControl
 from continuum.order_parameter import DepthGrid, bistability_edge, reaction
 from continuum.parameters import ContinuumParameters, Noise
 from continuum.pde import run_pde
@@ -14,6 +13,7 @@ from continuum.sliding import (
     stability_threshold,
     steady_sliding,
 )
+from continuum.stepping import StepControl
 from continuum.stuck_state import stuck_growth_rate, stuck_threshold
 
 P = ContinuumParameters()

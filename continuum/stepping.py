@@ -1,0 +1,120 @@
+"""Step control, step counts, and landing a time step on a switch.
+
+The integrator (:mod:`continuum.bdf2`, which steps both continuum models) takes a step,
+compares the system's switch values (stick <-> slip, or a change of the model's regime) at
+its start and end, and if one changed sign takes the step again, shorter, until it ends on
+the switch. Ending exactly there keeps the order of accuracy across the switch and gives the
+switch's time to the series (slip onsets and re-sticks are exact).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from stickslip.validation import in_range, raise_problems
+
+LANDING_ITERATIONS = 40
+
+
+class StepFailure(RuntimeError):
+    """A time step could not be taken: Newton did not converge, or a stage left the model's
+    domain (the integrators retry shorter)."""
+
+
+@dataclass(frozen=True)
+class StepControl:
+    """How the time step is chosen.
+
+    Attributes
+    ----------
+    dt : float or None
+        Fixed time step. None: adaptive steps.
+    rtol : float
+        Adaptive: local error allowed per step, relative to the watched observables.
+    h_max : float
+        Adaptive: the longest step.
+    h_restart : float
+        Adaptive: the first step after a switch.
+    """
+
+    dt: float | None = None
+    rtol: float = 1e-5
+    h_max: float = 0.3
+    h_restart: float = 1e-3
+
+    def __post_init__(self) -> None:
+        raise_problems(
+            [
+                None if self.dt is None else in_range("dt", self.dt, 0.0, 10.0, low_open=True),
+                in_range("rtol", self.rtol, 0.0, 0.1, low_open=True),
+                in_range("h_max", self.h_max, 0.0, 1000.0, low_open=True),
+                in_range("h_restart", self.h_restart, 0.0, 1.0, low_open=True),
+            ]
+        )
+
+    @property
+    def adaptive(self) -> bool:
+        return self.dt is None
+
+    def as_dict(self) -> dict:
+        if self.adaptive:
+            return {"dt": None, "rtol": self.rtol, "h_max": self.h_max}
+        return {"dt": self.dt, "rtol": None, "h_max": None}
+
+
+SAFETY = 0.8  # adaptive steps aim at this fraction of the tolerance
+
+
+@dataclass
+class Stats:
+    steps: int = 0
+    rejected: int = 0
+    switches: int = 0
+
+
+def sign(x: float) -> int:
+    return (x > 0) - (x < 0)
+
+
+def first_crossing(before: Sequence[float], after: Sequence[float]) -> int | None:
+    """The switch crossed first in the step (by linear interpolation), or None."""
+    crossed = [k for k in range(len(before)) if sign(after[k]) != sign(before[k])]
+    if not crossed:
+        return None
+    return min(crossed, key=lambda i: before[i] / (before[i] - after[i]))
+
+
+def land_on_switch(
+    retake: Callable[[float], object],
+    switch_of: Callable[[object], float],
+    g_start: float,
+    y_end,
+    g_end: float,
+    h: float,
+):
+    """Regula falsi on the step fraction theta until the step ends on the switch.
+
+    ``retake(theta)`` takes the step again with length theta h (raising
+    :class:`StepFailure` if it cannot); ``switch_of(y)`` is the crossed switch's value.
+    Returns (y, theta) of the shortest retaken step found on the far side of the switch,
+    within 1e-9 of it (relative to its value at the step's start).
+    """
+    lo, g_lo, hi, g_hi = 0.0, g_start, 1.0, g_end
+    best, best_theta = y_end, 1.0
+    for _ in range(LANDING_ITERATIONS):
+        theta = lo - g_lo * (hi - lo) / (g_hi - g_lo)
+        theta = min(max(theta, lo + 0.02 * (hi - lo)), hi - 0.02 * (hi - lo))
+        try:
+            trial = retake(theta)
+        except StepFailure:
+            hi = theta  # no solution this far: the crossing lies closer
+            continue
+        g = switch_of(trial)
+        if sign(g) == sign(g_hi):
+            hi, g_hi, best, best_theta = theta, g, trial, theta
+        else:
+            lo, g_lo = theta, g
+        if abs(g_hi) <= 1e-9 * max(1.0, abs(g_start)) or (hi - lo) * h < 1e-12:
+            break
+    return best, best_theta
