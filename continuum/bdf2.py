@@ -45,8 +45,7 @@ from continuum.stepping import (
     Stats,
     StepControl,
     StepFailure,
-    first_crossing,
-    land_on_switch,
+    land_on_first_switch,
 )
 
 
@@ -128,12 +127,12 @@ def integrate(
         stats.steps += 1
         t += h_taken
         record(t, y_new, mode)  # the mode the step was taken in; a switch applies after it
-        if new_mode != mode:
+        if isinstance(new_mode, list):
             stats.switches += 1
             quick = quick + 1 if h_taken < 1e-9 * max(1.0, abs(t)) else 0
             if quick > 100:
                 raise StepFailure(f"the switches chatter at t = {t:g} (mode {mode})")
-            y_new = system.enter(mode, new_mode, y_new)
+            new_mode, y_new = _cross(system, mode, y_new, new_mode)
             past = _History(system, t, y_new, new_mode)
             h = control.h_restart if control.adaptive else control.dt
         else:
@@ -152,6 +151,15 @@ def integrate(
     return t, y, mode, stats
 
 
+def _cross(system, mode, y, switches: list[int]):
+    """The mode and state after crossing ``switches`` (in order) at the state y."""
+    for k in switches:
+        new_mode = system.mode_after(mode, k)
+        y = system.enter(mode, new_mode, y)
+        mode = new_mode
+    return mode, y
+
+
 def _solve(system, past: _History, h, push, mode):
     ts, ys = past.ts, past.ys
     if len(ts) == 1:
@@ -167,8 +175,9 @@ def _solve(system, past: _History, h, push, mode):
 def _step(system, past: _History, h, push, mode, control):
     """One step, landing on a switch if it crosses one.
 
-    Returns (y, h taken, error, mode after, observables of y, switch values of y); the
-    last two are None after a switch (the new mode recomputes them).
+    Returns (y, h taken, error, switches, observables of y, switch values of y): switches
+    is the mode (unchanged) without a switch, else the list of switches crossed at the
+    step's end (the last two are then None: the new mode recomputes them).
     """
     y_new = _solve(system, past, h, push, mode)
     obs = None
@@ -178,21 +187,21 @@ def _step(system, past: _History, h, push, mode, control):
         err = _error(past, h, obs, ref, control.rtol)
         if err is not None and err > 1.0:
             return y_new, h, err, mode, obs, None
-    g0 = past.switch
     g1 = system.switch_values(y_new, mode)
-    k = first_crossing(g0, g1)
-    if k is None:
+    landed = land_on_first_switch(
+        lambda theta: _solve(system, past, theta * h, None if push is None else theta * push, mode),
+        lambda y: system.switch_values(y, mode),
+        past.switch,
+        y_new,
+        g1,
+        h,
+    )
+    if landed is None:
         if obs is None:
             obs = system.error_observables(y_new, mode)[0]
         return y_new, h, err, mode, obs, g1
-
-    def retake(theta: float):
-        return _solve(system, past, theta * h, None if push is None else theta * push, mode)
-
-    best, theta = land_on_switch(
-        retake, lambda y: system.switch_values(y, mode)[k], g0[k], y_new, g1[k], h
-    )
-    return best, theta * h, err, system.mode_after(mode, k), None, None
+    best, theta, crossed = landed
+    return best, theta * h, err, crossed, None, None
 
 
 def _error(past: _History, h: float, values, ref, rtol: float) -> float | None:

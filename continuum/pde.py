@@ -255,7 +255,8 @@ def run_pde(
         Time between stored profiles rho(y), v(y).
     initial : dict, optional
         Start from this state at t = 0 instead: ``rho`` (on the grid of ``dy``), ``Delta``,
-        ``V``, as in a run's ``final_state``; it starts in slip if V >= V_tr.
+        ``V``, as in a run's ``final_state``; it starts in slip if V >= V_tr, or if the
+        layer cannot hold the spring (Eq. 6 gives V >= V_tr), then at that V.
     progress : callable, optional
         Called as ``progress(t, t_end)`` from time to time.
 
@@ -289,13 +290,17 @@ def run_pde(
         rho0, Delta0, V_start = initial["rho"], float(initial["Delta"]), float(initial["V"])
         if np.shape(rho0) != grid.y.shape:
             raise ValueError(f"initial rho has {np.size(rho0)} nodes, the grid {grid.size}")
+        rho0 = np.minimum(rho0, 1.0)
+        fluidity = fluidity_integral(rho0, grid, params.q)
+        if V_start < params.V_tr:  # held (Eq. 6), unless the layer cannot hold the spring
+            V_start = params.kappa * Delta0 * fluidity / params.mu_f
         phase = SLIP if V_start >= params.V_tr else STICK
         sigma0 = (
             -params.kappa * Delta0
             if phase == STICK
-            else -params.mu_f * V_start / max(fluidity_integral(rho0, grid, params.q), 1e-300)
+            else -params.mu_f * V_start / max(fluidity, 1e-300)
         )
-        y0 = system.pack(np.minimum(rho0, 1.0), sigma0, Delta0, V_start)
+        y0 = system.pack(rho0, sigma0, Delta0, V_start)
     record(0.0, y0, phase)
     wall = time.perf_counter()
     _, y_end, _, stats = integrate(

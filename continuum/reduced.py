@@ -77,15 +77,39 @@ class ReducedFrontModel:
         self._lam_b = (
             params.rho_star**2 * params.A * params.delta_star**2 + (1 - params.rho_star) ** 2
         ) / params.eps
-        # Below the slip stress the front shrinks; if the noise floor nu/|lambda| there lay
-        # above xi_c, xi would switch between the two laws without end.
-        floor = self.nu / -self.growth_rate(math.sqrt(self.C1 / self.C0))
-        raise_problems([in_range("xi_c", xi_c, max(10 * floor, 1e-12), params.m / 4)])
-        self.xi_c = xi_c
-        self.log_xi_c = math.log(xi_c)
+        raise_problems([in_range("xi_c", xi_c, 1e-12, params.m / 4)])
+        raise_problems([self._cut_off_problem(xi_c)])
+        self.xi_c = float(xi_c)
         rho1 = fluid_root_equal_spacing(params)
         self.fluidity = (1.0 - rho1) ** params.q  # int (1-rho)^q dy per unit depth of fluid
         self._scale = (1e-2 * params.m / params.kappa, params.V_tr, 1.0)
+
+    def _cut_off_problem(self, xi_c: float) -> str | None:
+        """Why xi_c cannot separate the two regimes, or None.
+
+        A front at depth xi_c shrinks (Eq. 9) below the stress
+        sigma_c = sqrt(C1 / (C0 (1 - 2 xi_c/m))). If the linear regime grew there at some
+        |sigma| < sigma_c (lambda(sigma_c) >= 0, or the noise floor nu/|lambda(sigma_c)|
+        reaching xi_c), xi would switch between the two laws without end: the cut-off must
+        lie below the depth where lambda(sigma_c) = 0 and at least 10 noise floors up.
+        """
+        m = self.p.m
+        sigma_c = math.sqrt(self.C1 / (self.C0 * (1.0 - 2.0 * xi_c / m)))
+        lam_c = self.growth_rate(sigma_c)
+        if lam_c >= 0:
+            # lambda(sigma_c) = 0 where 1 - 2 xi/m = C1 lam_a / (C0 lam_b m^2)
+            xi_max = 0.5 * m * (1.0 - self.C1 * self._lam_a / (self.C0 * self._lam_b * m**2))
+            return (
+                f"xi_c = {xi_c:g}: a front this deep needs a stress above the solid's "
+                f"instability (valid range: xi_c < {max(xi_max, 0.0):.4g} for m = {m:g})"
+            )
+        floor = self.nu / -lam_c
+        if xi_c < 10 * floor:
+            return (
+                f"xi_c = {xi_c:g}: below 10 noise floors nu/|lambda| = {10 * floor:.4g} "
+                "(the two regimes would alternate without end; raise xi_c or lower the noise)"
+            )
+        return None
 
     def growth_rate(self, sigma: float) -> float:
         """lambda(sigma), the paper's growth rate of small perturbations of rho = 1."""
@@ -104,14 +128,18 @@ class ReducedFrontModel:
 
     def state_from(self, initial: dict) -> tuple[tuple, tuple[int, int]]:
         """The state vector and mode of ``initial`` (``Delta``, ``V``, ``xi``, as in a run's
-        ``final_state``): slip if V >= V_tr, the front regime if xi >= xi_c."""
+        ``final_state``): the front regime if xi >= xi_c; slip if V >= V_tr, or if the layer
+        cannot hold the spring (Eq. 6 gives V >= V_tr), which then slips at that V."""
         p = self.p
         Delta, V, xi = float(initial["Delta"]), float(initial["V"]), float(initial["xi"])
         raise_problems([in_range("initial xi", xi, 0.0, p.m / 2, low_open=True)])
+        V_held = p.kappa * Delta * self.fluidity * xi / p.mu_f  # Eq. 6
+        if V < p.V_tr:
+            V = V_held
         mode = (SLIP if V >= p.V_tr else STICK, FRONT if xi >= self.xi_c else LINEAR)
         z = xi if mode[1] == FRONT else math.log(xi)
         if mode[0] == STICK:
-            return (Delta, p.kappa * Delta * self.fluidity * xi / p.mu_f, z, -p.kappa * Delta), mode
+            return (Delta, V, z, -p.kappa * Delta), mode
         return (Delta, V, z, -p.mu_f * V / (self.fluidity * xi)), mode
 
     def sliding_state(self) -> dict | None:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from stickslip.validation import in_range, raise_problems
 
 LANDING_ITERATIONS = 40
+LANDED = 1e-9  # a switch value this close to 0 (relative to its start) counts as landed
 
 
 class StepFailure(RuntimeError):
@@ -74,7 +75,7 @@ class Stats:
 
 
 def sign(x: float) -> int:
-    return (x > 0) - (x < 0)
+    return int(x > 0) - int(x < 0)
 
 
 def first_crossing(before: Sequence[float], after: Sequence[float]) -> int | None:
@@ -83,6 +84,46 @@ def first_crossing(before: Sequence[float], after: Sequence[float]) -> int | Non
     if not crossed:
         return None
     return min(crossed, key=lambda i: before[i] / (before[i] - after[i]))
+
+
+def land_on_first_switch(
+    retake: Callable[[float], object],
+    switches_of: Callable[[object], Sequence[float]],
+    g_start: Sequence[float],
+    y_end,
+    g_end: Sequence[float],
+    h: float,
+):
+    """Land on the switch crossed first in a step: (y, theta, switches crossed), or None.
+
+    The first crossing by linear interpolation may be the wrong one: if the landed point
+    shows another switch crossed well before (not within the landing tolerance), the step
+    is landed again on that one, within the shorter step. Switches that the final point has
+    just crossed as well are crossed there together, after the landed one.
+    """
+    k = first_crossing(g_start, g_end)
+    if k is None:
+        return None
+    span = 1.0  # the step fraction of y_end
+    for _ in range(4 * len(g_start)):  # each pass lands on an earlier switch
+        y, theta = land_on_switch(
+            lambda phi, span=span: retake(phi * span),
+            lambda trial, k=k: switches_of(trial)[k],
+            g_start[k],
+            y_end,
+            g_end[k],
+            h * span,
+        )
+        span *= theta
+        g = switches_of(y)
+        others = [j for j in range(len(g)) if j != k and sign(g[j]) != sign(g_start[j])]
+        together = [j for j in others if abs(g[j]) <= LANDED * max(1.0, abs(g_start[j]))]
+        earlier = [j for j in others if j not in together]
+        if not earlier:
+            return y, span, [k, *together]
+        first = first_crossing([g_start[j] for j in earlier], [g[j] for j in earlier])
+        k, y_end, g_end = earlier[first], y, g
+    return y, span, [k, *together]
 
 
 def land_on_switch(
@@ -98,7 +139,8 @@ def land_on_switch(
     ``retake(theta)`` takes the step again with length theta h (raising
     :class:`StepFailure` if it cannot); ``switch_of(y)`` is the crossed switch's value.
     Returns (y, theta) of the shortest retaken step found on the far side of the switch,
-    within 1e-9 of it (relative to its value at the step's start).
+    within ``LANDED`` of it (relative to its value at the step's start); raises
+    :class:`StepFailure` if it finds none in ``LANDING_ITERATIONS``.
     """
     lo, g_lo, hi, g_hi = 0.0, g_start, 1.0, g_end
     best, best_theta = y_end, 1.0
@@ -115,6 +157,8 @@ def land_on_switch(
             hi, g_hi, best, best_theta = theta, g, trial, theta
         else:
             lo, g_lo = theta, g
-        if abs(g_hi) <= 1e-9 * max(1.0, abs(g_start)) or (hi - lo) * h < 1e-12:
-            break
-    return best, best_theta
+        if abs(g_hi) <= LANDED * max(1.0, abs(g_start)) or (hi - lo) * h < 1e-12:
+            return best, best_theta
+    # the crossing was not found (retaken steps failed, or the switch value is too
+    # nonlinear in the step): the integrator retries the whole step shorter
+    raise StepFailure(f"no landing on the switch within the step of length {h:g}")

@@ -8,7 +8,7 @@ import pytest
 from analysis.slips import detect_slips
 from continuum.analytic import slip_duration
 from continuum.parameters import ContinuumParameters, Noise
-from continuum.reduced import run_reduced
+from continuum.reduced import ReducedFrontModel, run_reduced
 from continuum.stepping import StepControl
 from stickslip.validation import ParameterError
 
@@ -122,3 +122,21 @@ def test_extremes_stay_finite(changes, noise_rate, t_end):
     assert s.V.min() >= -1e-12
     assert detect_slips(run)
     assert math.isclose(s.t[-1], t_end)
+
+
+def test_cut_off_too_deep_for_the_front_is_refused():
+    """Eq. 9's taper (1 - 2 xi/m): a front at xi_c = 0.7 in a layer under m = 5.6 shrinks at
+    stresses where the linear regime already grows, so xi would switch laws without end."""
+    p = P.replace(V0=1.0, kappa=1.0, m=10**0.75, eps=0.01)
+    with pytest.raises(ParameterError, match=r"xi_c = 0.703: a front this deep .* xi_c < 0.55"):
+        run_reduced(p, Noise(rate=1.0), t_end=10.0, xi_c=0.703)
+
+
+def test_a_layer_that_cannot_hold_the_spring_starts_slipping():
+    """Given V = 0 but a fluidised layer (xi = 0.5) under a loaded spring, Eq. 6 gives
+    V >= V_tr: the run starts in slip, at that V, not in a stick phase above V_tr."""
+    run = run_reduced(P, NOISE, t_end=5.0, initial={"Delta": 2.0, "V": 0.0, "xi": 0.5})
+    s = run.series
+    assert s.extra["phase"][0] == 1
+    held = P.kappa * 2.0 * ReducedFrontModel(P, NOISE.rate).fluidity * 0.5 / P.mu_f
+    assert s.V[0] == pytest.approx(held, rel=1e-12) and held > P.V_tr
