@@ -2,7 +2,10 @@
 
 Each run is analysed with its own default thresholds (its V_tr and V_tr_off) unless the
 caller fixes them. Differences are relative to the first run. Where the paper states a
-value for the first run's parameters, it is given as a column of its own.
+value for the first run's parameters, it is given as a column of its own. Each mean over
+events comes with its standard error, the number of events behind it and the verdict of
+the last-half running-mean rule (:func:`analysis.statistics.convergence`): MD runs hold few
+slips.
 """
 
 from __future__ import annotations
@@ -45,15 +48,21 @@ def paper_values(run: Run) -> dict[str, str]:
 
 def compare_runs(runs: list[Run], **options) -> list[dict]:
     """One row per statistic: the runs' values, their relative differences to the first run
-    (None where not numeric), their standard errors where the statistic has one, and the
-    paper's value. ``options`` go to :func:`analysis.slips.slip_statistics`."""
+    (None where not numeric), and the paper's value; for means over events also their
+    standard errors (``sem``), event counts (``n``) and convergence verdicts (``verdict``),
+    else None there. ``options`` go to :func:`analysis.slips.slip_statistics`."""
     stats = [slip_statistics(run, **options) for run in runs]
     paper = paper_values(runs[0])
     rows = []
     for name in STATISTICS:
         values = [s[name] for s in stats]
-        sem_name = name.replace("_mean", "_sem")
-        sems = [s.get(sem_name) for s in stats] if name.endswith("_mean") else None
+        event = name.removesuffix("_mean")
+        per_event = event in stats[0]["convergence"]["statistics"]
+        sems = [s[f"{event}_sem"] for s in stats] if per_event else None
+        counts = [s[f"{event}_n"] for s in stats] if per_event else None
+        verdicts = (
+            [s["convergence"]["statistics"][event]["verdict"] for s in stats] if per_event else None
+        )
         ref = values[0]
         diffs = []
         for v in values:
@@ -71,6 +80,8 @@ def compare_runs(runs: list[Run], **options) -> list[dict]:
                 "statistic": name,
                 "values": values,
                 "sem": sems,
+                "n": counts,
+                "verdict": verdicts,
                 "relative_difference": diffs,
                 "paper": paper.get(name),
             }
@@ -78,7 +89,7 @@ def compare_runs(runs: list[Run], **options) -> list[dict]:
     return rows
 
 
-def _cell(value, sem=None, diff=None) -> str:
+def _cell(value, sem=None, diff=None, n=None, verdict=None) -> str:
     if isinstance(value, str):
         return value
     if isinstance(value, int):
@@ -89,20 +100,30 @@ def _cell(value, sem=None, diff=None) -> str:
         text = f"{value:.4g}"
         if sem is not None and math.isfinite(sem):
             text += f" +- {sem:.2g}"
+    if n is not None:
+        text += f" [n = {n}, {verdict}]"
     if diff is not None and math.isfinite(diff) and diff != 0:
         text += f" ({100 * diff:+.1f} %)"
     return text
 
 
 def format_table(rows: list[dict], names: list[str]) -> str:
-    """A markdown table of :func:`compare_runs` rows, runs as columns."""
+    """A markdown table of :func:`compare_runs` rows, runs as columns: value +- sem
+    [n = events, verdict] (relative difference)."""
     header = ["statistic", *names, "paper"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in rows:
-        sems = row["sem"] or [None] * len(row["values"])
+        none = [None] * len(row["values"])
         cells = [
-            _cell(v, s, d)
-            for v, s, d in zip(row["values"], sems, row["relative_difference"], strict=True)
+            _cell(*c)
+            for c in zip(
+                row["values"],
+                row["sem"] or none,
+                row["relative_difference"],
+                row["n"] or none,
+                row["verdict"] or none,
+                strict=True,
+            )
         ]
         lines.append("| " + " | ".join([row["statistic"], *cells, row["paper"] or ""]) + " |")
     return "\n".join(lines)

@@ -2,7 +2,10 @@
 measure / model / resolution" for each number the paper states.
 
 Every measured value is computed here from the run files and sweep table in ``DIR/runs``
-(made by ``stickslip figures``); nothing is typed in except the paper's statements.
+(made by ``stickslip figures``); nothing is typed in except the paper's statements. MD
+means over slips carry their standard error and the number of slips behind them, and each
+MD run gets a table of how its event statistics converge with the number of slips
+(:func:`analysis.statistics.convergence`).
 """
 
 from __future__ import annotations
@@ -33,6 +36,39 @@ def _fmt(x, digits=4) -> str:
     return (
         "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}g}"
     )
+
+
+def with_events(stats: dict, name: str) -> str:
+    """An event statistic's mean +- its standard error, and the events behind it, e.g.
+    ``0.3809 +- 0.014 (6 slips, converged)``."""
+    c = stats["convergence"]["statistics"][name]
+    return f"{_fmt(c['mean'])} +- {_fmt(c['sem'], 2)} ({c['n']} slips, {c['verdict']})"
+
+
+def convergence_table(title: str, stats: dict) -> str:
+    """HTML table of a run's event statistics: mean +- sem, the slips behind each, the
+    running mean over the first half of them, the largest deviation and the verdict."""
+    parts = [
+        f"<h2>{html.escape(title)}</h2>",
+        f"<p>{html.escape(stats['convergence']['rule'])}.</p>",
+        "<table><tr><th>statistic</th><th>mean +- sem</th><th>slips n</th>"
+        "<th>mean of the first ceil(n/2)</th><th>largest deviation (sem)</th>"
+        "<th>verdict</th></tr>",
+    ]
+    for name, c in stats["convergence"]["statistics"].items():
+        k_half = math.ceil(c["n"] / 2)  # running means start at k = 2
+        half = c["running_mean"][k_half - 2] if k_half >= 2 else math.nan
+        cells = (
+            name,
+            f"{_fmt(c['mean'])} +- {_fmt(c['sem'], 2)}",
+            str(c["n"]),
+            _fmt(half),
+            _fmt(c["largest_deviation"], 3),
+            c["verdict"],
+        )
+        parts.append("<tr>" + "".join(f"<td>{html.escape(x)}</td>" for x in cells) + "</tr>")
+    parts.append("</table>")
+    return "\n".join(parts)
 
 
 def coexistence_window(rows: list[dict], kappa: float) -> tuple[float, float] | None:
@@ -68,7 +104,9 @@ def table_rows(runs: Path) -> list[dict]:
     for run, s in stats.values():
         add(
             "slip onset at delta(0) = |sigma|/m ~ 0.32 (V0 = 0.01)",
-            _fmt(s["onset_stress_ratio_mean"]),
+            with_events(s, "onset_stress_ratio")
+            if run.model == "md"
+            else _fmt(s["onset_stress_ratio_mean"]),
             run.model,
             resolution(run),
             {
@@ -124,13 +162,13 @@ def table_rows(runs: Path) -> list[dict]:
     bound = md.parameters["m"] * 0.25 / md.parameters["kappa"]
     add(
         "MD: the deflection falls below m g delta*/kappa after a slip",
-        f"|Delta| after slips {_fmt(s['deflection_min_mean'])} (m delta*/kappa = {bound:.3g})",
+        f"|Delta| after slips {with_events(s, 'deflection_min')} (m delta*/kappa = {bound:.3g})",
         "md",
         resolution(md),
     )
     add(
         "MD: dilation of the layer lets the plate slip farther",
-        f"plate rises {_fmt(s['dilation_mean'])} d_p in a slip",
+        f"plate rises {with_events(s, 'dilation')} d_p in a slip",
         "md",
         resolution(md),
     )
@@ -159,6 +197,11 @@ def write_report(folder: str | Path, captions: dict[str, str] | None = None) -> 
             + "</tr>"
         )
     parts.append("</table>")
+    for name in ("md_V0.01", "md_V0.1"):
+        if (folder / "runs" / f"{name}.h5").exists():
+            run = load_run(folder / "runs" / f"{name}.h5")
+            title = f"MD slip statistics and their convergence: {name} ({resolution(run)})"
+            parts.append(convergence_table(title, slip_statistics(run)))
     captions = captions or {}
     for name in ("fig1", "fig2", "fig3", "fig4"):
         if (folder / f"{name}.png").exists():

@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from analysis.detection import force_drop_intervals, hysteresis_intervals, smooth
-from analysis.statistics import summarize
+from analysis.statistics import CONVERGENCE_RULE, convergence, summarize
 from stickslip.runformat import Run
 from stickslip.validation import non_negative, one_of, positive, raise_problems
 
@@ -234,7 +234,9 @@ def slip_statistics(run: Run, *, skip: int = 1, **detection) -> dict:
     never does, and "stuck" if it never slips. Means (with standard errors ``*_sem``) are
     over the events after the first ``skip``; ``v_mean`` and ``stress_ratio_mean`` are time
     averages over whole cycles (from the first analysed onset to the last), or for sliding
-    over the second half of the run. ``detection`` goes to :func:`detect_slips`.
+    over the second half of the run. ``*_n`` is the number of events behind each mean, and
+    ``convergence`` how each mean settles as events are added
+    (:func:`analysis.statistics.convergence`). ``detection`` goes to :func:`detect_slips`.
     """
     raise_problems([non_negative("skip", skip)])
     s = run.series
@@ -279,10 +281,15 @@ def slip_statistics(run: Run, *, skip: int = 1, **detection) -> dict:
         summary = summarize(values)
         out[f"{name}_mean"] = summary.mean
         out[f"{name}_sem"] = summary.sem
+        out[f"{name}_n"] = summary.n
         if name in ("period", "slip_duration"):
             out[f"{name}_std"] = summary.std
     out["v_mean"] = _time_mean(s.t, s.V, t0, t1)
     out["stress_ratio_mean"] = _time_mean(s.t, np.abs(s.sigma) / m, t0, t1)
     out["window"] = [t0, t1]
     out["first_slip"] = asdict(events[0]) if events else None
+    out["convergence"] = {
+        "rule": CONVERGENCE_RULE,
+        "statistics": {name: asdict(convergence(values)) for name, values in per_event.items()},
+    }
     return out

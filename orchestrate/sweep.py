@@ -5,13 +5,15 @@ decreasing), the points are run in order and each starts from the final state of
 before, so that a coexistence window shows as two branches. The first point of an up chain
 starts from rest (stuck, spring unloaded); the first of a down chain starts from steady
 sliding where the model has such a state (else from rest). Chains are independent and run
-in parallel over the machine's cores.
+in parallel: by default over the machine's cores in a process pool, or as tasks on a Dask
+cluster (:mod:`orchestrate.sweep_dask`, ``--scheduler``).
 
 Every point is keyed by a hash of what determines it (model, physics, noise, run length,
 numerics, and the key of the point it continues from) and written to ``DIR/points/KEY.h5``
 (the common run format, atomically). A sweep started again in the same folder reuses every
 finished point and runs only the rest: an interrupted sweep loses at most the points that
-were running. The results are gathered into ``DIR/sweep.csv`` (one row per point).
+were running. The results are gathered into ``DIR/sweep.csv`` (one row per point), written
+by the calling process only.
 
 The MD model is not swept yet: continuing a sheared MD state needs restart files of the
 sheared run, which :mod:`orchestrate.shear` does not write.
@@ -34,7 +36,7 @@ import numpy as np
 from analysis import load_run
 from analysis.slips import slip_statistics
 from continuum.parameters import ContinuumParameters, Noise
-from stickslip.runformat import RunFileError, write_run
+from stickslip.runformat import RunFileError, remove_temporaries, write_run
 from stickslip.sweeptable import write_table
 from stickslip.validation import (
     ParameterError,
@@ -47,6 +49,7 @@ from stickslip.validation import (
 
 MODELS = ("reduced", "pde")
 DIRECTIONS = ("up", "down", "both")
+LOCAL = "local"  # scheduler value that starts a Dask cluster on this machine
 
 
 def parse_range(text: str, log: bool = False) -> np.ndarray:
@@ -186,6 +189,59 @@ def _row(spec, run, direction, index, key) -> dict:
     }
 
 
+@dataclass(frozen=True)
+class PointResult:
+    """A finished point: its table row, and what the next point of its chain starts from."""
+
+    row: dict
+    key: str
+    final_state: dict | None
+    reused: bool
+
+
+def _finished_run(path: Path):
+    """The run in ``path`` if it is a complete point that a chain can continue from."""
+    if not path.exists():
+        return None
+    try:
+        run = load_run(path)
+    except RunFileError:
+        return None
+    return run if run.complete and run.final_state is not None else None
+
+
+def run_point(
+    spec: SweepSpec,
+    folder: str,
+    kappa: float,
+    direction: str,
+    index: int,
+    V0: float,
+    previous: PointResult | None,
+) -> PointResult:
+    """Run (or reuse) one point of a chain, continuing from ``previous`` (None: the first).
+
+    The point's file ``folder/points/KEY.h5`` is reused when it holds a complete run, so a
+    finished point is never run again; otherwise the model runs and the file is written
+    atomically.
+    """
+    p = spec.parameters(V0, kappa)
+    t_end = spec.t_point or max(point_duration(p, spec.cycles), spec.t_min)
+    if previous is None:
+        state, start = _first_state(spec, p, direction)
+    else:
+        state, start = previous.final_state, previous.key
+    key = _key(spec, p, t_end, start)
+    path = Path(folder) / "points" / f"{key}.h5"
+    run = _finished_run(path)
+    reused = run is not None
+    if not reused:
+        run = _run_model(spec, p, t_end, state)
+        run.attrs.update({"sweep_direction": direction, "sweep_index": index, "sweep_start": start})
+        write_run(path, run)
+    return PointResult(_row(spec, run, direction, index, key), key, run.final_state, reused)
+
+
 def run_chain(
     spec: SweepSpec, folder: str, kappa: float, direction: str, values: list[float], on_point=None
 ) -> list[dict]:
@@ -193,36 +249,13 @@ def run_chain(
 
     ``on_point(row, reused)`` is called after each point.
     """
-    points = Path(folder) / "points"
-    points.mkdir(parents=True, exist_ok=True)
     rows = []
-    state, start = None, None
+    previous = None
     for index, V0 in enumerate(values):
-        p = spec.parameters(V0, kappa)
-        t_end = spec.t_point or max(point_duration(p, spec.cycles), spec.t_min)
-        if index == 0:
-            state, start = _first_state(spec, p, direction)
-        key = _key(spec, p, t_end, start)
-        path = points / f"{key}.h5"
-        reused = False
-        run = None
-        if path.exists():
-            try:
-                run = load_run(path)
-                reused = run.complete and run.final_state is not None
-            except RunFileError:
-                run = None
-        if not reused:
-            run = _run_model(spec, p, t_end, state)
-            run.attrs.update(
-                {"sweep_direction": direction, "sweep_index": index, "sweep_start": start}
-            )
-            write_run(path, run)
-        row = _row(spec, run, direction, index, key)
-        rows.append(row)
+        previous = run_point(spec, folder, kappa, direction, index, V0, previous)
+        rows.append(previous.row)
         if on_point is not None:
-            on_point(row, reused)
-        state, start = run.final_state, key
+            on_point(previous.row, previous.reused)
     return rows
 
 
@@ -231,49 +264,108 @@ def _chain_task(args):
     return run_chain(spec, folder, kappa, direction, values)
 
 
+def check_backend(jobs: int | None, scheduler: str | None, workers: int | None) -> None:
+    """Raise :class:`ParameterError` unless the backend options fit together."""
+    problems = [
+        None if jobs is None else in_range("jobs", jobs, 1, 4096),
+        None if workers is None else in_range("workers", workers, 1, 4096),
+    ]
+    if scheduler is not None and jobs is not None:
+        problems.append(
+            f"jobs = {jobs} sets the local process pool; with scheduler = {scheduler!r} the "
+            "cluster's workers run the points (--workers N with --scheduler local)"
+        )
+    if workers is not None and scheduler != LOCAL:
+        problems.append(
+            f"workers = {workers} applies only to scheduler = {LOCAL!r} (a cluster started "
+            "with dask scheduler / dask worker brings its own workers; the process pool "
+            "takes --jobs)"
+        )
+    if scheduler is not None and not scheduler.strip():
+        problems.append(f"scheduler = {scheduler!r} is empty; give {LOCAL!r} or HOST:PORT")
+    raise_problems(problems)
+
+
 def run_sweep(
-    spec: SweepSpec, folder: str | os.PathLike, jobs: int | None = None, progress: bool = True
+    spec: SweepSpec,
+    folder: str | os.PathLike,
+    jobs: int | None = None,
+    progress: bool = True,
+    scheduler: str | None = None,
+    workers: int | None = None,
 ) -> list[dict]:
-    """Run a sweep into ``folder`` (resuming what is there); returns and writes the table."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "sweep.json").write_text(json.dumps(asdict(spec), indent=2))
-    chains = spec.chains()
-    jobs = min(jobs or os.cpu_count() or 1, len(chains))
-    start = time.perf_counter()
-    rows: list[dict] = []
-    if jobs == 1:
-        done = [0]
-        total = sum(len(v) for *_, v in chains)
+    """Run a sweep into ``folder`` (resuming what is there); returns and writes the table.
 
-        def report(row, reused):
-            done[0] += 1
-            if progress:
-                _report(row, reused, done[0], total, start)
-
-        for kappa, direction, values in chains:
-            rows += run_chain(spec, str(folder), kappa, direction, values, report)
+    Backends: without ``scheduler``, chains run in a local process pool of ``jobs``
+    processes (default: the cores). With ``scheduler`` the points run as tasks on a Dask
+    cluster (:mod:`orchestrate.sweep_dask`): ``"local"`` starts one with ``workers``
+    processes on this machine, anything else is the address of a running scheduler whose
+    workers see ``folder`` at the same path. Either way the table is written here only.
+    """
+    check_backend(jobs, scheduler, workers)
+    folder = Path(folder).resolve()
+    shown = _PointProgress(spec, progress)
+    if scheduler is None:
+        _prepare(spec, folder)
+        rows = _run_in_pool(spec, folder, jobs, shown)
     else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(_chain_task, (spec, str(folder), k, d, v)) for k, d, v in chains]
-            for future in as_completed(futures):
-                chain_rows = future.result()
-                rows += chain_rows
-                if progress:
-                    first = chain_rows[0]
-                    print(
-                        f"[sweep] chain kappa = {first['kappa']:g} {first['direction']}: "
-                        f"{len(chain_rows)} points, {time.perf_counter() - start:.0f} s",
-                        file=sys.stderr,
-                    )
+        from orchestrate.sweep_dask import connect, run_on_cluster
+
+        with connect(scheduler, workers) as client:
+            _prepare(spec, folder)
+            rows = run_on_cluster(client, spec, folder, shown, say=shown.say)
     write_table(rows, folder / "sweep.csv")
+    remove_temporaries(folder / "points")  # left by writers killed mid-write; none runs now
     return rows
 
 
-def _report(row, reused, done, total, start):
-    print(
-        f"[sweep] {done}/{total} kappa = {row['kappa']:g} {row['direction']} "
-        f"V0 = {row['V0']:.4g}: {row['regime']}{' (reused)' if reused else ''}, "
-        f"{time.perf_counter() - start:.0f} s",
-        file=sys.stderr,
-    )
+def _prepare(spec: SweepSpec, folder: Path) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "sweep.json").write_text(json.dumps(asdict(spec), indent=2))
+
+
+def _run_in_pool(spec: SweepSpec, folder: Path, jobs: int | None, shown) -> list[dict]:
+    """The chains in a local process pool (serially for one job); returns the rows."""
+    chains = spec.chains()
+    jobs = min(jobs or os.cpu_count() or 1, len(chains))
+    rows: list[dict] = []
+    if jobs == 1:
+        for kappa, direction, values in chains:
+            rows += run_chain(spec, str(folder), kappa, direction, values, shown)
+        return rows
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(_chain_task, (spec, str(folder), k, d, v)) for k, d, v in chains]
+        for future in as_completed(futures):
+            chain_rows = future.result()
+            rows += chain_rows
+            first = chain_rows[0]
+            shown.say(
+                f"chain kappa = {first['kappa']:g} {first['direction']}: "
+                f"{len(chain_rows)} points, {shown.elapsed():.0f} s"
+            )
+    return rows
+
+
+class _PointProgress:
+    """Progress of a sweep on standard error: ``shown(row, reused)`` after each point."""
+
+    def __init__(self, spec: SweepSpec, progress: bool):
+        self.total = sum(len(v) for *_, v in spec.chains())
+        self.done = 0
+        self.progress = progress
+        self.start = time.perf_counter()
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+    def say(self, text: str) -> None:
+        if self.progress:
+            print(f"[sweep] {text}", file=sys.stderr)
+
+    def __call__(self, row: dict, reused: bool) -> None:
+        self.done += 1
+        self.say(
+            f"{self.done}/{self.total} kappa = {row['kappa']:g} {row['direction']} "
+            f"V0 = {row['V0']:.4g}: {row['regime']}{' (reused)' if reused else ''}, "
+            f"{self.elapsed():.0f} s"
+        )

@@ -79,7 +79,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         cycles=args.cycles,
         t_min=args.t_min,
     )
-    rows = run_sweep(spec, args.out, jobs=args.jobs, progress=not args.quiet)
+    rows = run_sweep(
+        spec,
+        args.out,
+        jobs=args.jobs,
+        progress=not args.quiet,
+        scheduler=args.scheduler,
+        workers=args.workers,
+    )
     if not args.quiet:
         print(f"wrote {args.out}/sweep.csv ({len(rows)} points)")
     return 0
@@ -155,8 +162,8 @@ def cmd_constants(args: argparse.Namespace) -> int:
 # ---------------------------------------------------------------- continuum
 def _noise_and_control(args: argparse.Namespace):
     """The noise rate and the step control the noise options ask for (see README)."""
-    from continuum.stepping import StepControl
     from continuum.parameters import NOISE_REFERENCE_DT, PAPER_NOISE, Noise
+    from continuum.stepping import StepControl
 
     if args.noise is not None and args.noise_rate is not None:
         raise ParameterError(["give --noise or --noise-rate, not both"])
@@ -275,18 +282,80 @@ def _detection(args: argparse.Namespace) -> dict:
     }
 
 
+def _print_convergence(convergence: dict, running: bool) -> None:
+    """The convergence table of ``stickslip analyze`` (and, if asked, the running means)."""
+    print(f"\nconvergence with the number of events n\nrule: {convergence['rule']}")
+    print(f"{'statistic':<20} {'n':>3} {'mean':>11} {'sem':>10} {'max dev/sem':>11}  verdict")
+    for name, c in convergence["statistics"].items():
+        mean, sem, dev = (
+            "-" if not math.isfinite(x) else f"{x:.5g}"
+            for x in (c["mean"], c["sem"], c["largest_deviation"])
+        )
+        print(f"{name:<20} {c['n']:>3} {mean:>11} {sem:>10} {dev:>11}  {c['verdict']}")
+        if running:
+            for k, m, e in zip(c["k"], c["running_mean"], c["running_sem"], strict=True):
+                print(f"    first {k:>3}: {m:.5g} +- {e:.3g}")
+
+
+def _print_trajectory(path: str, summary: dict) -> None:
+    """The trajectory part of ``stickslip analyze --trajectory``."""
+    print(
+        f"\ntrajectory {path}: {summary['frames']} frames, t = {summary['t'][0]:.6g} .. "
+        f"{summary['t'][1]:.6g}; plate height {summary['plate_height_start']:.6g} -> "
+        f"{summary['plate_height_end']:.6g} d_p, largest rise {summary['dilation_max']:.3g} d_p "
+        f"at t = {summary['dilation_max_t']:.6g}; mean plate velocity "
+        f"{summary['mean_plate_velocity']:.4g} sqrt(g d_p)"
+    )
+    print("time averages per depth bin (y below the plate's bottom [d_p]):")
+    print(f"{'y':>7} {'v_x/V':>9} {'phi':>7}")
+    columns = (summary["y"], summary["mean_v_normalised"], summary["mean_phi"])
+    for y, v, phi in zip(*columns, strict=True):
+        print(f"{y:>7.3g} {v:>9.4f} {phi:>7.4f}")
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from analysis import load_run
     from analysis.slips import slip_statistics
 
+    if args.profiles_out is not None:
+        if args.trajectory is None:
+            raise ParameterError(["--profiles-out needs --trajectory DUMP"])
+        if Path(args.profiles_out).is_dir():
+            raise ParameterError(
+                [f"profiles_out = {args.profiles_out!r} is a folder; give a file name (.json)"]
+            )
     run = load_run(args.run)
+    profiles = None
+    if args.trajectory is not None:  # first: it checks that the trajectory fits the run
+        from analysis.trajectory import run_layer_profiles
+        from stickslip.progress import Progress
+
+        progress = None if args.json else Progress("trajectory")
+        profiles = run_layer_profiles(run, args.trajectory, progress)
+        if progress is not None:
+            progress.done()
     stats = slip_statistics(run, skip=args.skip, **_detection(args))
+    if profiles is not None:
+        from analysis.trajectory import profiles_record, summary
+
+        stats["trajectory"] = summary(profiles)
+        if args.profiles_out is not None:
+            from orchestrate.decks import write_text_atomic
+
+            record = profiles_record(profiles, {"run": args.run, "trajectory": args.trajectory})
+            write_text_atomic(Path(args.profiles_out), json.dumps(_json_ready(record)))
     if args.json:
         print(json.dumps(_json_ready(stats), indent=2))
     else:
-        rows = {k: v for k, v in stats.items() if k not in ("first_slip", "window")}
+        left_out = ("first_slip", "window", "convergence", "trajectory")
+        rows = {k: v for k, v in stats.items() if k not in left_out and not k.endswith("_n")}
         rows["window"] = "{:.6g} .. {:.6g}".format(*stats["window"])
         _print_table(rows)
+        _print_convergence(stats["convergence"], args.running)
+        if args.trajectory is not None:
+            _print_trajectory(args.trajectory, stats["trajectory"])
+            if args.profiles_out is not None:
+                print(f"wrote the per-frame profiles to {args.profiles_out}")
     return 0
 
 
@@ -407,6 +476,28 @@ def build_parser() -> argparse.ArgumentParser:
     a = sub.add_parser("analyze", help="slip statistics of a run file")
     a.add_argument("run", help="run file (HDF5)")
     a.add_argument("--json", action="store_true", help="print one JSON object")
+    a.add_argument(
+        "--running",
+        action="store_true",
+        help="also print each statistic's mean +- sem over the first k events, k = 2..n "
+        "(always in --json, under convergence)",
+    )
+    t = a.add_argument_group("MD trajectory (stickslip md --dump-every N)")
+    t.add_argument(
+        "--trajectory",
+        default=None,
+        metavar="DUMP",
+        help="the run's LAMMPS dump (RUN.lammpsdump): adds the plate's height and the "
+        "time-averaged grain velocity v_x(y)/V and packing fraction phi(y) per depth bin "
+        "below the plate (depth y in d_p, velocities in sqrt(g d_p))",
+    )
+    t.add_argument(
+        "--profiles-out",
+        default=None,
+        metavar="FILE.json",
+        help="save the per-frame profiles, plate height and velocity there (JSON, with units "
+        "and provenance)",
+    )
     _add_detection(a)
     a.set_defaults(func=cmd_analyze)
 
@@ -426,7 +517,31 @@ def build_parser() -> argparse.ArgumentParser:
     )
     w.add_argument("--cycles", type=int, default=3, help="slip cycles per point (default 3)")
     w.add_argument("--t-min", type=float, default=0.0, help="least run length per point")
-    w.add_argument("--jobs", type=int, default=None, help="parallel chains (default: cores)")
+    backend = w.add_argument_group(
+        "where the points run (default: a local process pool, which needs no extra "
+        "package and starts at once; a Dask cluster spreads the points over many machines)"
+    )
+    backend.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help="process pool: chains run side by side (default: the cores)",
+    )
+    backend.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run each point as a task on a Dask cluster (pip install 'stickslip[cluster]'): "
+        "'local' starts one on this machine, else the scheduler's address (tcp://HOST:8786) "
+        "of a cluster started with dask scheduler / dask worker whose workers see --out at "
+        "the same path (default: none, the process pool)",
+    )
+    backend.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="--scheduler local: worker processes (default: the cores)",
+    )
     w.add_argument("--out", required=True, help="folder of the sweep (resumed if it exists)")
     w.add_argument("--quiet", action="store_true", help="no progress")
     w.set_defaults(func=cmd_sweep)
@@ -453,14 +568,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add_detection(c)
     c.set_defaults(func=cmd_compare)
 
-    from orchestrate.cli import add_subcommands
+    from orchestrate import cli as md_cli
+    from orchestrate import study_cli
 
-    add_subcommands(sub)
+    md_cli.add_subcommands(sub)
+    study_cli.add_subcommands(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    from stickslip.runformat import RunFileError
+    from stickslip.runformat import RunFileError, RunWriteError
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -470,6 +587,9 @@ def main(argv: list[str] | None = None) -> int:
         for line in str(err).splitlines():
             print(f"stickslip {args.command}: error: {line}", file=sys.stderr)
         return 2
+    except RunWriteError as err:
+        print(f"stickslip {args.command}: error: {err.strerror or err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"stickslip {args.command}: interrupted; no file written", file=sys.stderr)
         return 130

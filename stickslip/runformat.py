@@ -26,15 +26,26 @@ m_p g/d_p):
     sweep): for the PDE ``rho``, ``Delta``, ``V``; for the reduced model ``Delta``, ``V``,
     ``xi``.
 
-Files are written to a temporary name in the same folder and renamed when complete, so a
-failed or interrupted write leaves no file under the final name.
+Files are built in memory, written to a temporary name in the same folder
+(``.NAME.tmp-HOST-PID``), flushed to the disk and renamed when complete, so a failed or
+interrupted write leaves no file under the final name (and an older file there stays as it
+was). A write that fails (a full disk, for one) removes its temporary and raises
+:class:`RunWriteError`; only a writer killed outright leaves its temporary behind, which
+:func:`remove_temporaries` clears.
+
+Strings are stored as fixed-length UTF-8, and the metadata and the data carry checksums
+(HDF5 >= 1.10 layout; Fletcher-32 on the data chunks), so a truncated or corrupt file is
+detected when read: reading anything that is not a complete run file of this schema raises
+:class:`RunFileError` with a one-line message.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import io
 import json
 import os
+import socket
 import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,6 +56,21 @@ import numpy as np
 FORMAT_NAME = "stickslip-run"
 SCHEMA_VERSION = 1
 MODELS = ("pde", "reduced", "md")
+# HDF5 >= 1.10 layout: superblock, object headers and chunk indexes carry checksums
+LIBVER = ("v110", "latest")
+COMPACT_BYTES = 4096  # datasets up to this size are stored in their object header
+TOP_ATTRIBUTES = (
+    "format",
+    "schema_version",
+    "model",
+    "seed",
+    "package_version",
+    "git_commit",
+    "created",
+    "wall_time_s",
+    "complete",
+    "parameters_json",
+)
 
 SERIES_FIELDS = {
     "t": ("sqrt(d_p/g)", "time"),
@@ -69,7 +95,34 @@ PROFILE_FIELDS = {
 
 
 class RunFileError(ValueError):
-    """A file is not a readable stickslip run file; the message says why."""
+    """A file is not a readable stickslip run file; the one-line message says why."""
+
+
+class RunWriteError(OSError):
+    """A run file could not be written (e.g. the disk is full); nothing was left behind.
+
+    ``errno`` is that of the failed write where the system gave one.
+    """
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _temporary(path: Path) -> Path:
+    return path.with_name(f".{path.name}.tmp-{socket.gethostname()}-{os.getpid()}")
+
+
+def remove_temporaries(folder: str | os.PathLike) -> list[Path]:
+    """Delete the temporaries that killed writers left in ``folder``; returns them.
+
+    Call it only when no writer is at work in the folder.
+    """
+    folder = Path(folder)
+    found = sorted(folder.glob(".*.h5.tmp-*")) if folder.is_dir() else []
+    for tmp in found:
+        tmp.unlink(missing_ok=True)
+    return found
 
 
 @dataclass
@@ -148,61 +201,120 @@ def stamp_provenance(run: Run) -> Run:
     return run
 
 
+def _set_attr(attrs: h5py.AttributeManager, key: str, value) -> None:
+    """Strings as fixed-length UTF-8: kept in the object header, under its checksum (a
+    variable-length string lives in the global heap, which has none, and a corrupt one can
+    send the HDF5 library into an endless loop)."""
+    if isinstance(value, str):
+        data = value.encode()
+        attrs.create(key, np.bytes_(data), dtype=h5py.string_dtype("utf-8", max(len(data), 1)))
+    else:
+        attrs[key] = value
+
+
+def _create_dataset(group: h5py.Group, name: str, data) -> h5py.Dataset:
+    """Small data inside the (checksummed) object header, the rest in gzip chunks with a
+    Fletcher-32 checksum each, so that a corrupt file is detected when read."""
+    data = np.asarray(data, order="C")
+    if data.nbytes <= COMPACT_BYTES:  # h5py's create_dataset drops the layout of scalars
+        dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+        dcpl.set_layout(h5py.h5d.COMPACT)
+        space = (
+            h5py.h5s.create_simple(data.shape) if data.ndim else h5py.h5s.create(h5py.h5s.SCALAR)
+        )
+        dataset = h5py.h5d.create(
+            group.id, name.encode(), h5py.h5t.py_create(data.dtype, logical=True), space, dcpl=dcpl
+        )
+        dataset.write(h5py.h5s.ALL, h5py.h5s.ALL, data)
+        return group[name]
+    return group.create_dataset(
+        name, data=data, compression="gzip", compression_opts=4, fletcher32=True
+    )
+
+
 def _write_dataset(group: h5py.Group, name: str, data: np.ndarray, units: str, text: str):
-    ds = group.create_dataset(name, data=np.asarray(data), compression="gzip", compression_opts=4)
-    ds.attrs["units"] = units
-    ds.attrs["description"] = text
+    ds = _create_dataset(group, name, data)
+    _set_attr(ds.attrs, "units", units)
+    _set_attr(ds.attrs, "description", text)
 
 
 def write_run(path: str | os.PathLike, run: Run) -> Path:
-    """Write ``run`` to ``path`` atomically (temporary name, then rename)."""
+    """Write ``run`` to ``path`` atomically (temporary name, then rename).
+
+    The file is built in memory and only then written out, flushed to the disk and renamed,
+    so that a refused write reaches Python as an ordinary error instead of failing inside
+    the HDF5 library (which can crash the process when the disk fills up under it).
+
+    Raises
+    ------
+    RunWriteError
+        If the system refuses the write (full disk, quota, permissions); neither the
+        temporary nor a partial file is left, and a file already at ``path`` is untouched.
+    """
     if run.model not in MODELS:
         raise ValueError(f"model = {run.model!r} is not one of {', '.join(MODELS)}")
     stamp_provenance(run)
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp = _temporary(path)
     try:
-        with h5py.File(tmp, "w") as h5:
-            h5.attrs["format"] = FORMAT_NAME
-            h5.attrs["schema_version"] = SCHEMA_VERSION
-            h5.attrs["model"] = run.model
-            h5.attrs["seed"] = -1 if run.seed is None else int(run.seed)
-            h5.attrs["package_version"] = run.package_version
-            h5.attrs["git_commit"] = run.git_commit
-            h5.attrs["created"] = run.created
-            h5.attrs["wall_time_s"] = float(run.wall_time_s)
-            h5.attrs["complete"] = bool(run.complete)
-            h5.attrs["parameters_json"] = json.dumps(run.parameters, sort_keys=True)
-            for key, value in run.attrs.items():
-                h5.attrs[key] = value
-            pars = h5.create_group("parameters")
-            for key, value in run.parameters.items():
-                if value is not None:
-                    pars.attrs[key] = value
-            series = h5.create_group("series")
-            for name, (units, text) in SERIES_FIELDS.items():
-                _write_dataset(series, name, getattr(run.series, name), units, text)
-            for name, data in run.series.extra.items():
-                units, text = EXTRA_UNITS.get(name, ("", name))
-                _write_dataset(series, name, data, units, text)
-            if run.profiles is not None:
-                prof = h5.create_group("profiles")
-                for name, (units, text) in PROFILE_FIELDS.items():
-                    _write_dataset(prof, name, getattr(run.profiles, name), units, text)
-            if run.final_state is not None:
-                state = h5.create_group("final_state")
-                for name, value in run.final_state.items():
-                    state.create_dataset(name, data=np.asarray(value))
+        image = _file_image(run)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as fh:
+            fh.write(image)
+            fh.flush()
+            os.fsync(fh.fileno())
         os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        reason = os.strerror(err.errno) if err.errno else _one_line(err)
+        text = f"{path}: cannot be written ({reason}); no file was left"
+        raise (RunWriteError(err.errno, text) if err.errno else RunWriteError(text)) from err
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
     return path
 
 
-def _attr(h5: h5py.File, name: str, default=None):
-    value = h5.attrs.get(name, default)
+def _file_image(run: Run) -> memoryview:
+    """The bytes of ``run``'s file (see the module docstring for the layout)."""
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w", libver=LIBVER) as h5:
+        top = {  # the keys of TOP_ATTRIBUTES
+            "format": FORMAT_NAME,
+            "schema_version": SCHEMA_VERSION,
+            "model": run.model,
+            "seed": -1 if run.seed is None else int(run.seed),
+            "package_version": run.package_version,
+            "git_commit": run.git_commit,
+            "created": run.created,
+            "wall_time_s": float(run.wall_time_s),
+            "complete": bool(run.complete),
+            "parameters_json": json.dumps(run.parameters, sort_keys=True),
+        }
+        for key, value in {**top, **run.attrs}.items():
+            _set_attr(h5.attrs, key, value)
+        pars = h5.create_group("parameters")
+        for key, value in run.parameters.items():
+            if value is not None:
+                _set_attr(pars.attrs, key, value)
+        series = h5.create_group("series")
+        for name, (units, text) in SERIES_FIELDS.items():
+            _write_dataset(series, name, getattr(run.series, name), units, text)
+        for name, data in run.series.extra.items():
+            units, text = EXTRA_UNITS.get(name, ("", name))
+            _write_dataset(series, name, data, units, text)
+        if run.profiles is not None:
+            prof = h5.create_group("profiles")
+            for name, (units, text) in PROFILE_FIELDS.items():
+                _write_dataset(prof, name, getattr(run.profiles, name), units, text)
+        if run.final_state is not None:
+            state = h5.create_group("final_state")
+            for name, value in run.final_state.items():
+                _create_dataset(state, name, value)
+    return buffer.getbuffer()
+
+
+def _decoded(value):
     if isinstance(value, bytes):
         value = value.decode()
     if isinstance(value, np.generic):
@@ -216,17 +328,18 @@ def read_run(path: str | os.PathLike) -> Run:
     Raises
     ------
     RunFileError
-        If the file is missing, not HDF5, truncated, of another format or version, or lacks
-        a required dataset.
+        If the file is missing, not HDF5, truncated, corrupt (a checksum fails), of another
+        format or version, or lacks a required dataset; the message is one line.
     """
     path = Path(path)
     if not path.exists():
         raise RunFileError(f"{path}: no such file")
     try:
         with h5py.File(path, "r") as h5:
-            if _attr(h5, "format") != FORMAT_NAME:
+            top = {k: _decoded(v) for k, v in h5.attrs.items()}  # fails if they are corrupt
+            if top.get("format") != FORMAT_NAME:
                 raise RunFileError(f"{path}: not a stickslip run file (format attribute missing)")
-            version = _attr(h5, "schema_version")
+            version = top.get("schema_version")
             if version != SCHEMA_VERSION:
                 raise RunFileError(
                     f"{path}: schema version {version}, this stickslip reads {SCHEMA_VERSION}"
@@ -247,34 +360,22 @@ def read_run(path: str | os.PathLike) -> Run:
             final_state = None
             if "final_state" in h5:
                 final_state = {n: h5["final_state"][n][()] for n in h5["final_state"]}
-            known = {
-                "format",
-                "schema_version",
-                "model",
-                "seed",
-                "package_version",
-                "git_commit",
-                "created",
-                "wall_time_s",
-                "complete",
-                "parameters_json",
-            }
-            seed = _attr(h5, "seed", -1)
+            seed = top.get("seed", -1)
             return Run(
-                model=_attr(h5, "model"),
-                parameters=json.loads(_attr(h5, "parameters_json", "{}")),
+                model=top.get("model"),
+                parameters=json.loads(top.get("parameters_json", "{}")),
                 series=Series(**columns, extra=extra),
                 profiles=profiles,
                 seed=None if seed < 0 else int(seed),
-                wall_time_s=float(_attr(h5, "wall_time_s", float("nan"))),
-                package_version=_attr(h5, "package_version", ""),
-                git_commit=_attr(h5, "git_commit", ""),
-                created=_attr(h5, "created", ""),
-                complete=bool(_attr(h5, "complete", False)),
-                attrs={k: _attr(h5, k) for k in h5.attrs if k not in known},
+                wall_time_s=float(top.get("wall_time_s", float("nan"))),
+                package_version=top.get("package_version", ""),
+                git_commit=top.get("git_commit", ""),
+                created=top.get("created", ""),
+                complete=bool(top.get("complete", False)),
+                attrs={k: v for k, v in top.items() if k not in TOP_ATTRIBUTES},
                 final_state=final_state,
             )
     except RunFileError:
         raise
-    except (OSError, KeyError, ValueError) as err:
-        raise RunFileError(f"{path}: cannot be read as a run file ({err})") from None
+    except (OSError, RuntimeError, LookupError, ValueError, TypeError, AttributeError) as err:
+        raise RunFileError(f"{path}: cannot be read as a run file ({_one_line(err)})") from None

@@ -1,5 +1,7 @@
 """V0 sweeps: continuation into two branches, parallel chains, resume after an interrupt."""
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -81,3 +83,31 @@ def test_ranges_and_bad_input(tmp_path, capsys):
     assert "md" in capsys.readouterr().err
     assert main(["sweep", "--V0", "0.01:0.1:2", "--m", "-1", "--out", str(tmp_path / "x")]) == 2
     assert not (tmp_path / "x").exists()
+
+
+def test_a_corrupt_point_file_is_run_again_and_only_it(tmp_path, monkeypatch):
+    first = run_sweep(SPEC, tmp_path, jobs=1, progress=False)
+    key = next(r["key"] for r in first if (r["direction"], r["index"]) == ("up", 1))
+    victim = tmp_path / "points" / f"{key}.h5"
+    victim.write_bytes(victim.read_bytes()[:1000])  # cut short, as by a crash of the disk
+    stamps = {p: p.stat().st_mtime_ns for p in (tmp_path / "points").glob("*.h5") if p != victim}
+    real, calls = sweep._run_model, []
+    monkeypatch.setattr(sweep, "_run_model", lambda *a: (calls.append(a[1].V0), real(*a))[1])
+    again = run_sweep(SPEC, tmp_path, jobs=1, progress=False)
+    assert calls == [0.02]
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+    same = lambda rows: sorted((r["key"], r["regime"], r["V_m"]) for r in rows)  # noqa: E731
+    assert same(again) == same(first)
+
+
+def test_bad_backend_options_are_refused_before_any_work(tmp_path, monkeypatch):
+    with pytest.raises(ParameterError, match=r"jobs = 0 is outside the valid range \[1, 4096\]"):
+        run_sweep(SPEC, tmp_path / "a", jobs=0)
+    with pytest.raises(ParameterError, match="workers = 2 applies only to scheduler = 'local'"):
+        run_sweep(SPEC, tmp_path / "b", workers=2, scheduler="tcp://127.0.0.1:8786")
+    with pytest.raises(ParameterError, match="jobs = 2 sets the local process pool"):
+        run_sweep(SPEC, tmp_path / "c", jobs=2, scheduler="local")
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if the extra were missing
+    with pytest.raises(ParameterError, match=r"needs dask.distributed: pip install"):
+        run_sweep(SPEC, tmp_path / "d", scheduler="local")
+    assert list(tmp_path.iterdir()) == []

@@ -34,7 +34,7 @@ def test_round_trip_with_provenance(tmp_path):
     assert back.attrs["n_steps"] == 4
     assert back.package_version and back.created
     with h5py.File(path) as h5:
-        assert h5["series/V"].attrs["units"] == "sqrt(g d_p)"
+        assert h5["series/V"].attrs["units"].decode() == "sqrt(g d_p)"  # fixed-length UTF-8
         assert h5["parameters"].attrs["m"] == 20.0
 
 
