@@ -187,6 +187,7 @@ def _row(scene, res: Resolution, observable, value, reference, source, wall, t_s
         "value": value,
         "reference": reference,
         "rel_error": abs(value - reference) / abs(reference) if reference else math.nan,
+        "sem": 0.0,
         "reference_from": source,
         "wall_s": wall,
         "t_span": t_span,

@@ -16,6 +16,9 @@ Columns:
     The answer, the reference it is measured against (a Richardson extrapolation of the
     finest runs; see the ``reference`` column's source in ``reference_from``) and
     |value - reference| / |reference|.
+``sem``
+    The statistical standard error of ``value`` where it is a mean over events of a noisy
+    model (MD), else 0 (the continuum's noise scatter is measured by its ``seed`` rows).
 ``reference_from``
     How the reference was made, e.g. ``pde dy->0 (Richardson, dy = 0.05, 0.025)``.
 ``wall_s``, ``t_span``, ``cost``
@@ -42,6 +45,7 @@ COLUMNS = (
     "value",
     "reference",
     "rel_error",
+    "sem",
     "reference_from",
     "wall_s",
     "t_span",
@@ -88,7 +92,7 @@ def write_table(rows: list[dict], path: str | os.PathLike) -> None:
 
 
 def read_table(path: str | os.PathLike) -> list[dict]:
-    """Rows of a trade table, numbers as floats."""
+    """Rows of a trade table, numbers as floats (``sem`` 0 where a table lacks it)."""
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
-    return [{k: (v if k in TEXT else float(v)) for k, v in r.items()} for r in rows]
+    return [{"sem": 0.0, **{k: (v if k in TEXT else float(v)) for k, v in r.items()}} for r in rows]
