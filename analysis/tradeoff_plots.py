@@ -35,8 +35,13 @@ def pareto_front(rows: list[dict]) -> list[dict]:
 
 
 def plot_observable(rows: list[dict], observable: str, path: str | Path) -> Path:
-    """Error against cost for one observable's rows; returns the PNG's path."""
+    """Error against cost for one observable's rows at the scene with the most of them
+    (the table's other scenes hold a few resolutions each); returns the PNG's path."""
     mine = [r for r in rows if r["observable"] == observable and math.isfinite(r["rel_error"])]
+    if mine:
+        scenes = [r["scene"] for r in mine]
+        main = max(set(scenes), key=scenes.count)
+        mine = [r for r in mine if r["scene"] == main]
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     series: dict[tuple[str, str], list[dict]] = {}
     for row in mine:
