@@ -13,7 +13,15 @@ Runs alternate and repeat (``--repeats``); medians are printed. The packing is p
 found in the cache) first and not timed. The machine's load average is printed, since other
 work on the cores changes every number (OpenMP threads suffer most).
 
+``--statistics`` measures instead whether runs that part ways agree statistically
+(:mod:`orchestrate.agreement`): one scene in steady sliding (V0 = 1, kappa = 500) run
+uninterrupted on one rank, stopped by SIGTERM half way and resumed (``--resume``), and on two
+ranks; it prints the mean and spread of sigma and V after t = 5 with their standard errors,
+the discrepancies in standard errors, and the wall times side by side (the speed-up of
+``--np 2``).
+
     python bench/bench_md.py --grains 1000 --t-end 10 --repeats 3 [--parallel np]
+    python bench/bench_md.py --statistics --grains 120 --Lx 40 --t-end 25
 """
 
 from __future__ import annotations
@@ -23,14 +31,16 @@ import json
 import os
 import re
 import shutil
-import statistics
+import signal
+import statistics as stats
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from orchestrate.cli import MD_OPTIONS
+from orchestrate.agreement import discrepancy, window_statistics
+from orchestrate.cli import options_for
 from orchestrate.decks import render_shear
 from orchestrate.lammps_loader import load_lammps
 from orchestrate.packing import ensure_packing, lmp_executable
@@ -58,10 +68,68 @@ def timed(command: list[str], cwd: Path) -> float:
 
 def md_command(p: MDParameters, cache: Path, out: Path, *extra: str) -> list[str]:
     argv = [sys.executable, "-m", "stickslip.cli", "md", "--quiet", "--cache", str(cache)]
-    for option, (attr, _, _) in MD_OPTIONS.items():
-        if getattr(p, attr) is not None:
-            argv += [option, repr(getattr(p, attr))]
-    return [*argv, "--out", str(out), *extra]
+    return [*argv, *options_for(p), "--out", str(out), *extra]
+
+
+def _stopped_half_way(command: list[str], run_file: Path, step: int) -> None:
+    """Run ``command``, send it SIGTERM once a checkpoint at ``step`` or later exists."""
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    pattern = re.compile(re.escape(run_file.name) + r"\.(\d+)\.restart$")
+    while proc.poll() is None:
+        found = [pattern.match(f.name) for f in run_file.parent.iterdir()]
+        if max((int(m.group(1)) for m in found if m), default=-1) >= step:
+            proc.send_signal(signal.SIGTERM)
+            break
+        time.sleep(0.05)
+    _, err = proc.communicate()
+    if proc.returncode != 128 + signal.SIGTERM:
+        raise RuntimeError(f"{' '.join(command)} was not stopped:\n{err.decode()[-2000:]}")
+
+
+def statistics(p: MDParameters, cache: Path, t_min: float = 5.0) -> dict:
+    """Run the scene ``p`` three ways and compare their statistics (see the docstring)."""
+    with tempfile.TemporaryDirectory(prefix="bench-md-stats-") as tmp:
+        work = Path(tmp)
+        files = {name: work / f"{name}.h5" for name in ("one", "resumed", "two")}
+        wall = {"one": timed(md_command(p, cache, files["one"]), work)}
+        start = time.perf_counter()
+        half = round(0.5 * p.n_steps)
+        command = md_command(p, cache, files["resumed"], "--restart-every", str(p.n_sample))
+        _stopped_half_way(command, files["resumed"], half)
+        timed(md_command(p, cache, files["resumed"], "--resume", str(files["resumed"])), work)
+        wall["resumed"] = time.perf_counter() - start
+        wall["two"] = timed(md_command(p, cache, files["two"], "--np", "2"), work)
+        runs = {name: read_run(path) for name, path in files.items()}
+    resumed_at = float(runs["resumed"].attrs["resumed_at_t"][0])
+    print(
+        f"\nsliding scene: {p.grains} grains, Lx {p.Lx:g}, V0 {p.V0:g}, kappa {p.kappa:g}, "
+        f"t_end {p.t_end:g}; window t >= {t_min:g}; resumed at t = {resumed_at:.3f}"
+    )
+    print(
+        "| run | wall s | quantity | mean +- s.e. | spread +- s.e. | discrepancy (mean, spread) |"
+    )
+    print("|---|---|---|---|---|---|")
+    result = {"wall_s": wall, "resumed_at_t": resumed_at, "t_min": t_min}
+    for name in ("sigma", "V"):
+        base = window_statistics(runs["one"], name, t_min)
+        for label, run in runs.items():
+            st = window_statistics(run, name, t_min)
+            d = discrepancy(base, st) if label != "one" else (0.0, 0.0)
+            result[f"{label}_{name}"] = {
+                "mean": st.mean.mean,
+                "sem": st.mean.sem,
+                "spread": st.spread.mean,
+                "spread_sem": st.spread.sem,
+                "discrepancy": d,
+            }
+            print(
+                f"| {label} | {wall[label]:.1f} | {name} | {st.mean.mean:.4g} +- "
+                f"{st.mean.sem:.2g} | {st.spread.mean:.4g} +- {st.spread.sem:.2g} | "
+                f"{d[0]:.2f}, {d[1]:.2f} |"
+            )
+    result["speedup_np2"] = wall["one"] / wall["two"]
+    print(f"speed-up of --np 2 (wall, this scene): {result['speedup_np2']:.2f}")
+    return result
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -78,7 +146,19 @@ def main(argv: list[str] | None = None) -> int:
         help="which of (c) to measure: np, threads, both (np,threads) or none",
     )
     parser.add_argument("--json", default=None, help="also write the numbers to this file")
+    parser.add_argument(
+        "--statistics",
+        action="store_true",
+        help="compare one rank, a resumed run and two ranks statistically (sliding scene)",
+    )
     args = parser.parse_args(argv)
+    if args.statistics:
+        p = MDParameters(grains=args.grains, Lx=args.Lx, V0=1.0, kappa=500.0, t_end=args.t_end)
+        packing = ensure_packing(p, args.cache and Path(args.cache), announce=print)
+        result = statistics(p, packing.folder.parent)
+        if args.json:
+            Path(args.json).write_text(json.dumps(result, indent=2))
+        return 0
     parallel = set(args.parallel.split(",")) - {"none"}
     if not parallel <= {"np", "threads"}:
         parser.error(f"--parallel {args.parallel!r}: give np, threads, np,threads or none")
@@ -127,8 +207,8 @@ def main(argv: list[str] | None = None) -> int:
                     run = read_run(work / "run.h5")
                     rates.setdefault("orchestrated_in_run_s", []).append(run.wall_time_s)
 
-    med = {name: statistics.median(v) for name, v in times.items()}
-    rate = {name: statistics.median(v) for name, v in rates.items()}
+    med = {name: stats.median(v) for name, v in times.items()}
+    rate = {name: stats.median(v) for name, v in rates.items()}
     result = {
         "grains": p.grains,
         "steps": p.n_steps,

@@ -19,6 +19,9 @@ Modules:
   velocity per depth bin.
 * :mod:`orchestrate.stress` – the vertical normal stress through the layer from the contacts.
 * :mod:`orchestrate.shear` – the sheared run, streamed into :class:`stickslip.runformat.Run`.
+* :mod:`orchestrate.checkpoint` – restart files beside the run file and the record tying them
+  to it: what ``--resume`` and ``--from-state`` start from.
+* :mod:`orchestrate.agreement` – whether two runs that parted ways agree statistically.
 * :mod:`orchestrate.at_rest` – the at-rest acceptance check (V0 = 0).
 * :mod:`orchestrate.cli` – the ``stickslip deck`` and ``stickslip md`` subcommands.
 """

@@ -12,10 +12,14 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import jinja2
 
 from orchestrate.parameters import GRAIN_DISC_DENSITY, WALL_DIAMETER, MDParameters
+
+if TYPE_CHECKING:
+    from orchestrate.checkpoint import Checkpoint
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "lmp_inputs"
 PREPARE_TEMPLATE = "prepare.lmp.j2"
@@ -26,6 +30,7 @@ SHEAR_DECK = "in.shear"
 RESTART_NAME = "packing.restart"
 SERIES_NAME = "series.txt"
 CONTACTS_NAME = "contacts.dump"
+TRAJECTORY_NAME = "trajectory.lammpsdump"
 
 
 def _value(value: object) -> str:
@@ -101,8 +106,17 @@ def render_prepare(p: MDParameters, restart_name: str = RESTART_NAME) -> str:
     )
 
 
-def render_shear(p: MDParameters, restart_path: str, outputs: str = "files") -> str:
-    """The shearing deck for ``p``, reading the packing from ``restart_path``.
+def render_shear(
+    p: MDParameters,
+    restart_path: str,
+    outputs: str = "files",
+    trajectory: str = TRAJECTORY_NAME,
+    *,
+    resume: Checkpoint | None = None,
+    drive_fix: str = "drive",
+) -> str:
+    """The shearing deck for ``p``, reading the packing (or a saved state) from
+    ``restart_path``.
 
     Parameters
     ----------
@@ -113,6 +127,15 @@ def render_shear(p: MDParameters, restart_path: str, outputs: str = "files") -> 
         runs).
     outputs : str
         ``"python"``, ``"files"`` or ``"none"`` (see the module docstring).
+    trajectory : str
+        Where the atoms are dumped every ``p.dump_every`` contact samples (if not 0).
+    resume : Checkpoint or None
+        Continue the run that wrote this checkpoint (``restart_path`` is its restart file):
+        the step counter goes on, x and the spring keep their offsets from the run's start,
+        the driver keeps its ``fix move`` ID. None: start at t = 0, x = 0, Delta = Delta0.
+    drive_fix : str
+        ID of the driver's ``fix move`` when not resuming (a state saved by another run
+        needs a new one, :func:`orchestrate.checkpoint.next_drive_fix`).
     """
     if outputs not in OUTPUT_MODES:
         raise ValueError(f"outputs = {outputs!r} is not one of {', '.join(OUTPUT_MODES)}")
@@ -130,11 +153,21 @@ def render_shear(p: MDParameters, restart_path: str, outputs: str = "files") -> 
             n_steps=p.n_steps,
             n_series=p.n_series,
             n_sample=p.n_sample,
+            series_window=p.n_sample // p.n_series + 1,
             series_name=SERIES_NAME,
             contacts_name=CONTACTS_NAME,
+            dump_steps=p.dump_every * p.n_sample,
+            resume=None if resume is None else _offsets(resume),
+            drive_fix=drive_fix if resume is None else resume.drive_fix,
+            dump_name=trajectory,
             deck_name=SHEAR_DECK,
         )
     )
+
+
+def _offsets(ckpt: Checkpoint) -> dict:
+    """x_start and x_rest as LAMMPS reads them back exactly (shortest round-trip text)."""
+    return {"x_start": repr(float(ckpt.x_start)), "x_rest": repr(float(ckpt.x_rest))}
 
 
 def write_decks(p: MDParameters, folder: str | Path, outputs: str = "files") -> list[Path]:

@@ -20,6 +20,7 @@ from orchestrate.lammps_loader import mpi_library
 # MPICH's handle values, from its mpi.h (stable across MPICH releases)
 MPI_COMM_WORLD = 0x44000000
 MPI_DOUBLE = 0x4C00080B
+MPI_MAX = 0x58000001
 MPI_SUM = 0x58000003
 
 
@@ -56,6 +57,15 @@ def size() -> int:
 
 def allreduce_sum(values: np.ndarray) -> np.ndarray:
     """Element-wise sum of ``values`` over all ranks (a copy; float64)."""
+    return _allreduce(values, MPI_SUM)
+
+
+def allreduce_max(values: np.ndarray) -> np.ndarray:
+    """Element-wise maximum of ``values`` over all ranks (a copy; float64)."""
+    return _allreduce(values, MPI_MAX)
+
+
+def _allreduce(values: np.ndarray, op: int) -> np.ndarray:
     send = np.ascontiguousarray(values, dtype=np.float64)
     if size() == 1:
         return send.copy()
@@ -65,7 +75,7 @@ def allreduce_sum(values: np.ndarray) -> np.ndarray:
         recv.ctypes.data_as(ctypes.c_void_p),
         ctypes.c_int(send.size),
         ctypes.c_int(MPI_DOUBLE),
-        ctypes.c_int(MPI_SUM),
+        ctypes.c_int(op),
         ctypes.c_int(MPI_COMM_WORLD),
     )
     if err != 0:

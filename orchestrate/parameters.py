@@ -10,7 +10,11 @@ on: kn = 2e5 m_p g/d_p, kt = 2/7 kn, gamma_n = 50 sqrt(g/d_p), mu = 0.5. The tan
 damping default gamma_t = gamma_n/2 is LAMMPS's (its ``NULL`` value), not a number of those
 papers. The time step is the binary collision time t_c of the lightest pair of grains divided
 by ``dt_factor`` = 50 (Silbert et al. use dt = 1e-4 with t_c ~ 5e-3 for unit grains, i.e.
-t_c/50); a dt above t_c/10 is refused.
+t_c/50); a dt above t_c/25 is refused: ``studies/md_energy_drift.py`` integrates an undamped,
+frictionless packing and finds its energy error within 5 % of the initial kinetic energy over
+5 time units up to dt = t_c/25 and above it from t_c/20 on (table in docs/md.md). The same
+resolution is asked of the plate on its spring: a period 2 pi sqrt(m/kappa) of at least
+2 x 25 steps.
 """
 
 from __future__ import annotations
@@ -24,7 +28,10 @@ from stickslip.validation import in_range, positive, raise_problems
 
 WALL_DIAMETER = 2.0  # bottom and plate disks: twice the mean grain diameter (the paper) [d_p]
 GRAIN_DISC_DENSITY = 4.0 / math.pi  # mass per area giving a unit-diameter disk unit mass
-DT_LIMIT_FACTOR = 10.0  # dt above t_c / DT_LIMIT_FACTOR is refused
+DT_LIMIT_FACTOR = 25.0  # dt above t_c / DT_LIMIT_FACTOR is refused (energy bound, docs/md.md)
+SETTLED_FRACTION = 0.8  # area fraction of a settled layer (measured, docs/md.md)
+MIN_LAYER_DEPTH = 2.0  # a thinner layer leaves the plate on the bottom row [d_p]
+T_END_MAX = 1e6  # longest run [sqrt(d_p/g)]
 
 
 def collision_time(kn: float, gamma_n: float, m_eff: float) -> float:
@@ -79,9 +86,9 @@ class MDParameters:
     kt_ratio, gamma_t_ratio : float
         kt = kt_ratio kn (default 2/7), gamma_t = gamma_t_ratio gamma_n (default 1/2).
     dt : float or None
-        Time step [sqrt(d_p/g)]; None: t_c/``dt_factor``.
+        Time step [sqrt(d_p/g)]; None: t_c/``dt_factor``. At most t_c/25 (the energy bound).
     dt_factor : float
-        Default time step t_c/dt_factor. Default 50.
+        Default time step t_c/dt_factor, in [25, 1e4]. Default 50.
     t_end : float
         Length of the sheared run. Units: sqrt(d_p/g).
     seed : int
@@ -100,12 +107,20 @@ class MDParameters:
         whole number of the one before). Units: sqrt(d_p/g).
     bin_width : float
         Height of the profile bins. Units: d_p.
+    dump_every : int
+        Write the atoms (id, type, mass, radius, position, velocity) to a LAMMPS ``dump
+        custom`` trajectory every this many contact samples, i.e. every ``dump_every``
+        ``sample_interval``, on the steps where the profiles are sampled (read by
+        :mod:`analysis.trajectory`). Default 0: no trajectory.
     pour_fraction : float
         Area fraction of the cloud of poured grains (preparation).
     ke_tol : float
         Settled when the kinetic energy per grain falls below this [m_p g d_p].
     settle_chunk, settle_chunks : float, int
         Time between settling checks [sqrt(d_p/g)], and the most checks per stage.
+    Delta_start : float or None
+        Spring deflection at t = 0 carried over from another run's final state
+        (``stickslip md --from-state``) [d_p]; None: set by ``preload``, which must then be 0.
     """
 
     V0: float = 0.01
@@ -130,10 +145,12 @@ class MDParameters:
     sample_interval: float = 0.08
     profile_interval: float = 0.4
     bin_width: float = 1.0
+    dump_every: int = 0
     pour_fraction: float = 0.2
     ke_tol: float = 1.0e-6
     settle_chunk: float = 2.0
     settle_chunks: int = 100
+    Delta_start: float | None = None
 
     def __post_init__(self) -> None:
         raise_problems(self.problems())
@@ -151,32 +168,44 @@ class MDParameters:
             positive("sample_interval", self.sample_interval),
             positive("profile_interval", self.profile_interval),
         ]
+        plate_inputs = [
+            in_range("m", self.m, 0.0, 1e6, low_open=True),
+            in_range("kappa", self.kappa, 0.0, 1e6, low_open=True),
+            in_range("Lx", self.Lx, 5 * WALL_DIAMETER, 1e4),
+            in_range("dt_factor", self.dt_factor, DT_LIMIT_FACTOR, 1e4),
+        ]
         found = (
             contact_inputs
             + intervals
+            + plate_inputs
             + [
                 in_range("V0", self.V0, 0.0, 10.0),
-                in_range("m", self.m, 0.0, 1e6, low_open=True),
-                in_range("kappa", self.kappa, 0.0, 1e6, low_open=True),
                 in_range("preload", self.preload, 0.0, 1.0),
                 _integer("grains", self.grains, 10, 100_000),
-                in_range("Lx", self.Lx, 5 * WALL_DIAMETER, 1e4),
                 in_range("kt_ratio", self.kt_ratio, 0.0, 1.0),
                 in_range("gamma_t_ratio", self.gamma_t_ratio, 0.0, 1.0),
                 in_range("mu", self.mu, 0.0, 10.0),
-                in_range("dt_factor", self.dt_factor, DT_LIMIT_FACTOR, 1e4),
-                positive("t_end", self.t_end),
+                in_range("t_end", self.t_end, 0.0, T_END_MAX, low_open=True),
                 _integer("seed", self.seed, 1, 2**31 - 2),
                 positive("V_tr", self.V_tr),
                 in_range("V_tr_off", self.V_tr_off, 0.0, self.V_tr, low_open=True),
                 in_range("bin_width", self.bin_width, 0.1, 10.0),
+                _integer("dump_every", self.dump_every, 0, 10**9),
                 in_range("pour_fraction", self.pour_fraction, 0.0, 0.4, low_open=True),
                 positive("ke_tol", self.ke_tol),
                 positive("settle_chunk", self.settle_chunk),
                 _integer("settle_chunks", self.settle_chunks, 1, 100_000),
             ]
         )
-        if any(contact_inputs):
+        if self.Delta_start is not None:
+            found.append(in_range("Delta_start", self.Delta_start, -1e6, 1e6))
+            if self.preload != 0:
+                found.append(
+                    f"preload = {self.preload!r} with a carried-over deflection Delta_start = "
+                    f"{self.Delta_start!r}; valid range [0, 0] (the state sets the spring)"
+                )
+        found += self._layer_problems()
+        if any(contact_inputs) or any(plate_inputs):
             return [p for p in found if p]
         t_c = self.collision_time
         if math.isinf(t_c):
@@ -185,14 +214,15 @@ class MDParameters:
                 f"gamma_n = {self.gamma_n!r} overdamps the lightest contact (kn = {self.kn:g}, "
                 f"m_eff = {self.m_eff_min:g}); valid range [0, {critical:g})"
             )
-        elif self.dt is not None:
-            limit = t_c / DT_LIMIT_FACTOR
-            if in_range("dt", self.dt, 0.0, limit, low_open=True):
-                found.append(
-                    f"dt = {self.dt!r} is outside the valid range (0, {limit:.4g}]: a step above "
-                    f"t_c/10 is refused (t_c = {t_c:.4g}, the collision time of the lightest "
-                    "grains)"
-                )
+            return [p for p in found if p]
+        limit = t_c / DT_LIMIT_FACTOR
+        if self.dt is not None and in_range("dt", self.dt, 0.0, limit, low_open=True):
+            found.append(
+                f"dt = {self.dt!r} is outside the valid range (0, {limit:.4g}]: a step above "
+                f"t_c/{DT_LIMIT_FACTOR:g} is refused, the measured energy bound (t_c = "
+                f"{t_c:.4g}, the collision time of the lightest pair)"
+            )
+        found.append(self._spring_problem())
         if any(intervals):
             return [p for p in found if p]
         if self.series_interval > self.sample_interval:
@@ -207,6 +237,37 @@ class MDParameters:
             )
         return [p for p in found if p]
 
+    def _layer_problems(self) -> list[str | None]:
+        """Too few grains to hold the plate off the bottom row."""
+        if (
+            _integer("grains", self.grains, 10, 100_000)
+            or in_range("Lx", self.Lx, 5 * WALL_DIAMETER, 1e4)
+            or in_range("polydispersity", self.polydispersity, 0.0, 0.5, high_open=True)
+        ):
+            return []
+        if self.layer_depth_estimate >= MIN_LAYER_DEPTH:
+            return []
+        fewest = math.ceil(MIN_LAYER_DEPTH * self.Lx * SETTLED_FRACTION / self.grain_area)
+        return [
+            f"grains = {self.grains!r} make a layer about {self.layer_depth_estimate:.2g} d_p "
+            f"deep over Lx = {self.Lx:g} (settled area fraction {SETTLED_FRACTION:g}); the "
+            f"plate needs {MIN_LAYER_DEPTH:g} d_p of grains under it: valid range "
+            f"[{fewest}, 100000] for this Lx"
+        ]
+
+    def _spring_problem(self) -> str | None:
+        """The plate on its spring resolved by fewer than 2 DT_LIMIT_FACTOR steps a period."""
+        period = 2 * math.pi * math.sqrt(self.m / self.kappa)
+        steps = 2 * DT_LIMIT_FACTOR
+        if period >= steps * self.time_step:
+            return None
+        kappa_max = self.m * (2 * math.pi / (steps * self.time_step)) ** 2
+        return (
+            f"kappa = {self.kappa!r} with m = {self.m!r} makes the plate-spring period "
+            f"2 pi sqrt(m/kappa) = {period:.3g}, under {steps:g} steps of dt = "
+            f"{self.time_step:.3g}; valid range (0, {kappa_max:.4g}] for this m and dt"
+        )
+
     # ------------------------------------------------------------ grains and walls
     @property
     def d_lo(self) -> float:
@@ -219,9 +280,22 @@ class MDParameters:
         return 1.0 + self.polydispersity
 
     @property
+    def grain_area(self) -> float:
+        """Mean area of a grain, pi <d^2>/4 with <d^2> = 1 + w^2/3 [d_p^2]."""
+        return 0.25 * math.pi * (1.0 + self.polydispersity**2 / 3.0)
+
+    @property
+    def layer_depth_estimate(self) -> float:
+        """Depth of the settled layer, grains x grain area / (Lx x SETTLED_FRACTION) [d_p]."""
+        return self.grains * self.grain_area / (self.Lx * SETTLED_FRACTION)
+
+    @property
     def m_eff_min(self) -> float:
-        """Reduced mass of two of the lightest grains, (d_lo^2)/2 [m_p]."""
-        return 0.5 * self.d_lo**2
+        """The lightest contact's reduced mass [m_p]: two of the lightest grains, d_lo^2/2,
+        or one of them against a plate disk (mass M/n_wall) if the plate is lighter still."""
+        grain = self.d_lo**2
+        plate_disk = self.M / self.n_wall
+        return min(0.5 * grain, grain * plate_disk / (grain + plate_disk))
 
     @property
     def n_wall(self) -> int:
@@ -240,7 +314,10 @@ class MDParameters:
 
     @property
     def Delta0(self) -> float:
-        """Spring deflection at t = 0: kappa Delta0 = preload m g [d_p]."""
+        """Spring deflection at t = 0: ``Delta_start`` if carried over, else from the preload,
+        kappa Delta0 = preload m g [d_p]."""
+        if self.Delta_start is not None:
+            return self.Delta_start
         return self.preload * self.m / self.kappa
 
     # ------------------------------------------------------------ contacts and time

@@ -11,17 +11,28 @@ plate's total x force minus the spring's), F = K Delta/Lx, Delta = Delta0 + V0 t
 
 from __future__ import annotations
 
+import json
 import math
 import tempfile
 import time
 import warnings
 from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
 from orchestrate import mpi
-from orchestrate.decks import SHEAR_DECK, render_shear
+from orchestrate.checkpoint import ATTRIBUTE as CHECKPOINT_ATTRIBUTE
+from orchestrate.checkpoint import (
+    FIRST_DRIVE_FIX,
+    Checkpoint,
+    SavedRun,
+    next_drive_fix,
+    remove_stale,
+    write_restart,
+)
+from orchestrate.decks import SHEAR_DECK, TRAJECTORY_NAME, render_shear
 from orchestrate.engine import Engine, LammpsError
 from orchestrate.packing import Packing
 from orchestrate.parameters import MDParameters
@@ -31,37 +42,58 @@ from stickslip.runformat import Profiles, Run, Series
 
 SERIES_COLUMNS = ("t", "x", "V", "sigma", "F", "Delta", "plate_height")
 HISTORY_LOST = 0.5  # restored/written tangential force below this: the history was lost
+HISTORY_TOLERANCE = 1e-3  # |restored/written - 1| above this: not restored as written
 
 
-def _check_history(eng: Engine, packing: Packing) -> float:
-    """The fraction of the packing's tangential contact force that the restart restored
-    (the deck's ``run 0`` summed it at step 0); refuse to run if the history was lost.
+def _check_history(eng: Engine, written: float, variant: str, source: str) -> float:
+    """The fraction of the tangential contact force that the restart file restored (the
+    deck's ``run 0`` summed it; ``written`` is the sum when the file was written); refuse to
+    run if the history was lost.
 
-    With the plain pair style the restart restores the history exactly (to 1e-6 here); with
-    the OpenMP variant LAMMPS restores it only approximately (about 98 % measured), which is
-    recorded in the run file and warned about.
+    With the plain pair style a packing at rest comes back to 1e-6 here, a sheared state to
+    about 1e-5 (the new run's setup recomputes the sliding contacts' forces from full-step
+    velocities; the step before used half-step ones); with the OpenMP variant LAMMPS restores
+    it only approximately (about 98 % measured). The fraction goes into the run file; beyond
+    ``HISTORY_TOLERANCE`` it is refused (plain) or warned about (OpenMP).
     """
     restored = eng.global_scalar("ft_sum")
-    written = packing.summary["ft_sum"]
     fraction = restored / written if written > 0 else 1.0
-    exact = abs(fraction - 1.0) <= 1e-6
-    variant = packing.summary["style_variant"]
+    exact = abs(fraction - 1.0) <= HISTORY_TOLERANCE
     if fraction < HISTORY_LOST or (variant == "" and not exact):
         raise LammpsError(
-            f"the contacts' tangential forces sum to {restored:.6g} after reading the packing, "
+            f"the contacts' tangential forces sum to {restored:.6g} after reading {source}, "
             f"{written:.6g} when it was written: LAMMPS did not restore the contact history. "
             "It restores it only into the first granular pair style of a process, and only "
             "for the same style variant: run one sheared run per process (stickslip md does)"
-            f" (packing {packing.folder}, variant {variant!r})",
+            f" (variant {variant!r})",
             "read_restart",
         )
     if not exact:
         warnings.warn(
-            f"the restart restored {100 * fraction:.2f} % of the packing's tangential contact "
-            f"force (pair-style variant {variant!r}); the run starts slightly perturbed",
+            f"the restart restored {100 * fraction:.2f} % of the tangential contact force of "
+            f"{source} (pair-style variant {variant!r}); the run starts slightly perturbed",
             stacklevel=3,
         )
     return fraction
+
+
+class RunStopped(Exception):
+    """A signal ended the run between two chunks (raised on every rank).
+
+    Attributes
+    ----------
+    signal : int
+        The signal's number (the largest over the ranks that got one).
+    t : float
+        Time reached [sqrt(d_p/g)]; the run file and its restart file end there when the run
+        writes checkpoints.
+    checkpointed : bool
+        Whether that final checkpoint was written.
+    """
+
+    def __init__(self, signal: int, t: float, checkpointed: bool):
+        self.signal, self.t, self.checkpointed = signal, t, checkpointed
+        super().__init__(f"stopped by signal {signal} at t = {t:g}")
 
 
 class _Recorder:
@@ -76,11 +108,22 @@ class _Recorder:
         self.rho: list[np.ndarray] = []
         self.v: list[np.ndarray] = []
 
+    def continue_from(self, run: Run) -> None:
+        """Start from the series and profiles of ``run`` (a run being continued)."""
+        s = run.series
+        self.rows = [
+            np.column_stack([s.t, s.x, s.V, s.sigma, s.F, s.Delta, s.extra["plate_height"]])
+        ]
+        if run.profiles is not None:
+            self.profile_t = [float(t) for t in run.profiles.t]
+            self.rho = list(run.profiles.rho)
+            self.v = list(run.profiles.v)
+
     def add_rows(self, window: np.ndarray, expected: int) -> None:
         """Keep the rows of ``window`` that are newer than the last kept one.
 
-        ``fix vector`` keeps a window of its latest rows, as long as the first run's; the rows
-        a chunk added are its last ones. ``expected`` guards that reading.
+        ``fix vector`` keeps its latest rows in a ring of one chunk's rows and the one before
+        (its ``nmax``); ``window`` is that ring, oldest first. ``expected`` guards the reading.
         """
         last = self.rows[-1][-1, 0] if self.rows else -np.inf
         new = window[window[:, 0] > last + 0.5 * self.p.time_step]
@@ -124,66 +167,134 @@ class _Recorder:
 
 def run_md(
     p: MDParameters,
-    packing: Packing,
+    packing: Packing | None = None,
     *,
+    state: SavedRun | None = None,
+    resume: SavedRun | None = None,
     threads: int = 1,
     progress: Callable[[float, float], None] | None = None,
     log: str | Path | None = None,
-    checkpoint: Callable[[Run], None] | None = None,
-    checkpoint_every_s: float = 600.0,
+    run_file: Path | None = None,
+    restart_every: int = 200_000,
+    on_checkpoint: Callable[[Run], None] | None = None,
+    stop: Callable[[], int] | None = None,
     on_snapshot: Callable[[Snapshot], None] | None = None,
+    trajectory: str | Path = TRAJECTORY_NAME,
 ) -> Run | None:
-    """Shear the packing for ``p.t_end`` and return the run (None on MPI ranks other than 0).
+    """Shear for ``p.t_end`` and return the run (None on MPI ranks other than 0).
+
+    The run starts from one of: ``packing`` (t = 0 at the prepared packing), ``state``
+    (t = 0 at another run's saved state: its plate, grains, contacts and spring deflection,
+    which ``p.Delta_start`` must carry), or ``resume`` (a run continued from its checkpoint:
+    t, x, Delta, the series and profiles go on; ``p`` must be that run's parameters).
 
     Parameters
     ----------
     p : MDParameters
         The run.
-    packing : Packing
+    packing : Packing or None
         The prepared packing (:func:`orchestrate.packing.ensure_packing`).
+    state, resume : SavedRun or None
+        A run file and its latest checkpoint (:class:`orchestrate.checkpoint.SavedRun`).
     threads : int
         OpenMP threads per rank.
     progress : callable or None
         ``progress(t, t_end)``, called after each chunk on rank 0.
     log : path or None
         LAMMPS log file.
-    checkpoint : callable or None
-        Called on rank 0 with the run so far (``complete`` False) every
-        ``checkpoint_every_s`` seconds of wall time, e.g. to write a partial run file.
+    run_file : Path or None
+        The run file: checkpoints (restart files beside it, :mod:`orchestrate.checkpoint`)
+        are written every ``restart_every`` steps (rounded up to whole contact samples), at
+        the end, and when ``stop`` asks. None: no checkpoints.
+    on_checkpoint : callable or None
+        Called on rank 0 with the run up to each checkpoint (``complete`` True at the end),
+        after its restart file is written: it writes the run file. Older restart files are
+        deleted after it returns.
+    stop : callable or None
+        Called on every rank after each chunk; a non-zero return (a signal number) on any
+        rank ends the run there: a checkpoint is written and :class:`RunStopped` raised.
     on_snapshot : callable or None
         Called on every rank with each snapshot (this rank's share), e.g. for diagnostics.
+    trajectory : path
+        The LAMMPS dump that ``p.dump_every`` (if not 0) writes.
     """
+    if sum(x is not None for x in (packing, state, resume)) != 1:
+        raise ValueError("run_md starts from exactly one of packing, state, resume")
     start = time.perf_counter()
     root = mpi.rank() == 0
+    saved = state or resume
+    if saved is None:
+        restart, written = packing.restart, packing.summary["ft_sum"]
+        variant, layer_depth = packing.summary["style_variant"], packing.layer_depth
+        source = f"the packing {packing.folder}"
+    else:
+        restart, written = saved.restart, saved.checkpoint.ft_sum
+        variant = saved.run.attrs["pair_style_variant"]
+        layer_depth = saved.run.attrs["layer_depth"]
+        source = f"the state of {saved.path} at t = {saved.t:g}"
+    if resume is not None:
+        drive_fix = resume.checkpoint.drive_fix
+    elif state is not None:
+        drive_fix = next_drive_fix(state.checkpoint.drive_fix)
+    else:
+        drive_fix = FIRST_DRIVE_FIX
     with tempfile.TemporaryDirectory(prefix="stickslip-md-") as tmp, Engine(threads, log) as eng:
-        deck = render_shear(p, str(packing.restart), outputs="python")
+        deck = render_shear(
+            p,
+            str(restart),
+            outputs="python",
+            trajectory=str(trajectory),
+            resume=None if resume is None else resume.checkpoint,
+            drive_fix=drive_fix,
+        )
         (Path(tmp) / SHEAR_DECK).write_text(deck)
         eng.file(Path(tmp) / SHEAR_DECK)
-        history_restored = _check_history(eng, packing)
-        bins = DepthBins(p.bin_width, max(1, math.ceil(packing.layer_depth / p.bin_width)))
+        done = eng.step
+        if resume is not None and done != resume.checkpoint.step:
+            raise LammpsError(
+                f"{restart} holds step {done}, the run file's checkpoint step "
+                f"{resume.checkpoint.step}: the restart file does not belong to {resume.path}",
+                "read_restart",
+            )
+        history_restored = _check_history(eng, written, variant, source)
+        if resume is None:
+            bins = DepthBins(p.bin_width, max(1, math.ceil(layer_depth / p.bin_width)))
+        else:
+            bins = DepthBins(p.bin_width, len(resume.run.profiles.y))
         acc = ProfileAccumulator(bins)
-        attrs = {
-            "n_steps": p.n_steps,
-            "lammps_version": eng.version,
-            "packing_key": packing.key,
-            "packing_prepared_now": packing.prepared_now,
-            "mpi_ranks": mpi.size(),
-            "omp_threads": threads,
-            "grains": p.grains,
-            "deck": deck,
-            "contact_history_restored": history_restored,
-        }
-        rec = _Recorder(p, bins, attrs)
-        done, last_checkpoint, run_time = 0, time.perf_counter(), 0.0
+        offsets = {"x_start": eng.variable("x_start"), "x_rest": eng.variable("x_rest")}
+        rec = _Recorder(p, bins, _origin(packing, state, resume, deck))
+        rec.attrs.update(
+            n_steps=p.n_steps,
+            lammps_version=eng.version,
+            mpi_ranks=mpi.size(),
+            omp_threads=threads,
+            grains=p.grains,
+            contact_history_restored=history_restored,
+            md_parameters_json=json.dumps(asdict(p)),
+            pair_style_variant=variant,
+            layer_depth=layer_depth,
+        )
+        if resume is None:
+            run_time, steps_run, wall_before = 0.0, 0, 0.0
+        else:
+            rec.continue_from(resume.run)
+            if root:
+                acc.counts[:] = np.asarray(resume.checkpoint.profile_counts)
+            acc.times = list(resume.checkpoint.profile_times)
+            run_time = float(resume.run.attrs.get("lammps_run_time_s", 0.0))
+            steps_run = int(resume.run.attrs.get("steps_run", done))
+            wall_before = resume.run.wall_time_s
+        first_step, last_restart, setup = done, done, True  # (setup: the first chunk's)
         while done < p.n_steps:
             chunk = min(p.n_sample, p.n_steps - done)
             tick = time.perf_counter()
-            eng.command(f"run {chunk} pre {'yes' if done == 0 else 'no'} post no")
+            eng.command(f"run {chunk} pre {'yes' if setup else 'no'} post no")
             run_time += time.perf_counter() - tick
-            if done == 0:
-                window = chunk // p.n_series + 1
-            rec.add_rows(eng.fix_array("series", window, len(SERIES_COLUMNS)), chunk // p.n_series)
+            steps_run += chunk
             done += chunk
+            window = min(p.n_sample, done - first_step) // p.n_series + 1
+            rec.add_rows(eng.fix_array("series", window, len(SERIES_COLUMNS)), chunk // p.n_series)
             t = done * p.time_step
             snap = take_snapshot(eng, t)
             acc.add_snapshot(snap, p.mu)
@@ -197,12 +308,79 @@ def run_md(
                 acc.reset()
             if root and progress is not None:
                 progress(t, p.n_steps * p.time_step)
-            if root and checkpoint is not None:
-                if time.perf_counter() - last_checkpoint > checkpoint_every_s:
-                    checkpoint(rec.run(time.perf_counter() - start, complete=False))
-                    last_checkpoint = time.perf_counter()
-        rec.attrs["lammps_run_time_s"] = run_time
-        rec.attrs["steps_per_second"] = p.n_steps / run_time if run_time > 0 else math.nan
+            signal = int(mpi.allreduce_max(np.array([stop() if stop else 0.0]))[0])
+            finished = done == p.n_steps
+            setup = False
+            if run_file is not None and (
+                finished or signal or done - last_restart >= restart_every
+            ):
+                rec.attrs.update(_speed(run_time, steps_run))
+                ckpt = _save_state(eng, run_file, done, acc, offsets, drive_fix)
+                rec.attrs[CHECKPOINT_ATTRIBUTE] = ckpt.to_json()
+                if root:
+                    wall = wall_before + time.perf_counter() - start
+                    if on_checkpoint is not None:
+                        on_checkpoint(rec.run(wall, complete=finished))
+                    remove_stale(run_file, keep=ckpt.restart)
+                last_restart = done
+            if signal and not finished:
+                raise RunStopped(signal, t, run_file is not None)
+        rec.attrs.update(_speed(run_time, steps_run))
     if not root:
         return None
-    return rec.run(time.perf_counter() - start, complete=True)
+    return rec.run(wall_before + time.perf_counter() - start, complete=True)
+
+
+def _speed(run_time: float, steps_run: int) -> dict:
+    """The run file's timing attributes: LAMMPS's time [s] and steps over the whole run."""
+    return {
+        "lammps_run_time_s": run_time,
+        "steps_run": steps_run,
+        "steps_per_second": steps_run / run_time if run_time > 0 else math.nan,
+    }
+
+
+def _save_state(
+    eng: Engine, run_file: Path, step: int, acc: ProfileAccumulator, offsets: dict, drive_fix: str
+) -> Checkpoint:
+    """Write the restart file of ``step`` (on every rank) and describe it.
+
+    A setup with no step first (``run 0``) puts the contact history into the atoms for
+    ``write_restart`` (:func:`orchestrate.checkpoint.write_restart`) and sums the contacts'
+    tangential forces as they are written. The setup recomputes the forces from full-step
+    velocities, so the run goes on slightly perturbed, as a resumed run does.
+    """
+    eng.command("run 0 pre yes post no")
+    ft_sum = eng.global_scalar("ft_sum")
+    counts = mpi.allreduce_sum(acc.counts)
+    name = write_restart(eng, run_file, step)
+    return Checkpoint(
+        restart=name,
+        step=step,
+        ft_sum=ft_sum,
+        drive_fix=drive_fix,
+        profile_counts=counts.tolist(),
+        profile_times=[float(t) for t in acc.times],
+        **offsets,
+    )
+
+
+def _origin(
+    packing: Packing | None, state: SavedRun | None, resume: SavedRun | None, deck: str
+) -> dict:
+    """The run file attributes that say where the run started (a continued run keeps its
+    attributes and adds the time it was continued from)."""
+    if resume is not None:
+        attrs = dict(resume.run.attrs)
+        before = list(np.atleast_1d(attrs.get("resumed_at_t", [])))
+        attrs.update(deck_resumed=deck, resumed_at_t=np.asarray([*before, resume.t]))
+        return attrs
+    if state is not None:
+        return {
+            "deck": deck,
+            "packing_key": state.run.attrs["packing_key"],
+            "packing_prepared_now": False,
+            "from_state": str(state.path),
+            "from_state_t": state.t,
+        }
+    return {"deck": deck, "packing_key": packing.key, "packing_prepared_now": packing.prepared_now}

@@ -15,8 +15,14 @@ finished point and runs only the rest: an interrupted sweep loses at most the po
 were running. The results are gathered into ``DIR/sweep.csv`` (one row per point), written
 by the calling process only.
 
-The MD model is not swept yet: continuing a sheared MD state needs restart files of the
-sheared run, which :mod:`orchestrate.shear` does not write.
+MD points (``model="md"``) run ``stickslip md`` in a process of their own (LAMMPS keeps the
+granular contact history of one run per process): a chain's first point from the prepared
+packing (both directions: MD has no steady-sliding state to start a down chain from, so its
+first, fastest point starts from rest and slides), each later one with ``--from-state``,
+from the checkpoint the point before it ended on (its restart file beside its run file),
+the spring's deflection carried over. ``md`` holds further ``stickslip md`` parameters
+(grains, Lx, preload, seed, kn, ...; MDParameters fields) and ``md_cache`` the packing
+cache.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import hashlib
 import json
 import math
 import os
+import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -47,7 +54,7 @@ from stickslip.validation import (
     raise_problems,
 )
 
-MODELS = ("reduced", "pde")
+MODELS = ("reduced", "pde", "md")
 DIRECTIONS = ("up", "down", "both")
 LOCAL = "local"  # scheduler value that starts a Dask cluster on this machine
 
@@ -90,6 +97,8 @@ class SweepSpec:
     t_point: float | None = None
     cycles: int = 3
     t_min: float = 0.0
+    md: dict = field(default_factory=dict)
+    md_cache: str | None = None
 
     def __post_init__(self) -> None:
         raise_problems(
@@ -103,11 +112,35 @@ class SweepSpec:
             ]
         )
         for V0, kappa in ((self.V0[0], self.kappas[0]), (self.V0[-1], self.kappas[-1])):
-            self.parameters(V0, kappa)  # validates the physics before any work
+            p = self.parameters(V0, kappa)  # validates the physics before any work
+            if self.model == "md":
+                self.md_parameters(p, 1.0)
+        if self.md and self.model != "md":
+            raise ParameterError([f"md = {self.md!r}: MD options apply only to model = 'md'"])
         Noise(rate=self.noise_rate)
 
     def parameters(self, V0: float, kappa: float) -> ContinuumParameters:
         return ContinuumParameters(**{**self.physics, "V0": float(V0), "kappa": float(kappa)})
+
+    def md_parameters(self, p: ContinuumParameters, t_end: float):
+        """The MD point's parameters: ``md`` with V0, kappa, m and t_end of the point."""
+        from orchestrate.parameters import MDParameters
+
+        fields = set(MDParameters.__dataclass_fields__) - {"V0", "kappa", "m", "t_end"}
+        unknown = sorted(set(self.md) - fields)
+        if unknown:
+            raise ParameterError(
+                [
+                    f"md option {k!r} is unknown (valid: {', '.join(sorted(fields))})"
+                    for k in unknown
+                ]
+            )
+        defaults = MDParameters()
+        given = {
+            k: int(v) if isinstance(getattr(defaults, k), int) and float(v).is_integer() else v
+            for k, v in self.md.items()
+        }
+        return MDParameters(**{**given, "V0": p.V0, "kappa": p.kappa, "m": p.m, "t_end": t_end})
 
     def chains(self) -> list[tuple[float, str, list[float]]]:
         """(kappa, direction, V0 values in order) for every chain."""
@@ -117,22 +150,22 @@ class SweepSpec:
 
 
 def _key(spec: SweepSpec, p: ContinuumParameters, t_end: float, start: str) -> str:
-    text = json.dumps(
-        {
-            "model": spec.model,
-            "physics": p.as_dict(),
-            "noise_rate": spec.noise_rate,
-            "t_end": t_end,
-            "start": start,
-        },
-        sort_keys=True,
-    )
+    determined_by = {
+        "model": spec.model,
+        "physics": p.as_dict(),
+        "noise_rate": spec.noise_rate,
+        "t_end": t_end,
+        "start": start,
+    }
+    if spec.model == "md":
+        determined_by["md"] = spec.md
+    text = json.dumps(determined_by, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _first_state(spec: SweepSpec, p: ContinuumParameters, direction: str):
     """The state the first point of a chain starts from: rest (None) or steady sliding."""
-    if direction == "up":
+    if direction == "up" or spec.model == "md":
         return None, "rest"
     if spec.model == "reduced":
         from continuum.reduced import ReducedFrontModel
@@ -147,6 +180,24 @@ def _first_state(spec: SweepSpec, p: ContinuumParameters, direction: str):
             s = None
         state = None if s is None else {"rho": s.rho, "Delta": -s.sigma / p.kappa, "V": p.V0}
     return state, ("sliding" if state is not None else "rest")
+
+
+def _run_md(spec: SweepSpec, p: ContinuumParameters, t_end: float, state, path: Path):
+    """``stickslip md`` for one point, in its own process; the run it wrote to ``path``."""
+    from orchestrate.cli import options_for
+
+    argv = [sys.executable, "-m", "stickslip.cli", "md", "--quiet", "--out", str(path)]
+    if spec.md_cache is not None:
+        argv += ["--cache", spec.md_cache]
+    if state is None:
+        argv += options_for(spec.md_parameters(p, t_end))
+    else:  # the packing, plate, spring and the rest of the parameters: the run's before
+        argv += ["--from-state", state["run_file"], "--V0", repr(p.V0), "--t-end", repr(t_end)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    done = subprocess.run(argv, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"stickslip md at V0 = {p.V0:g} failed: {done.stderr.strip()}")
+    return load_run(path)
 
 
 def _run_model(spec: SweepSpec, p: ContinuumParameters, t_end: float, initial):
@@ -200,14 +251,22 @@ class PointResult:
 
 
 def _finished_run(path: Path):
-    """The run in ``path`` if it is a complete point that a chain can continue from."""
+    """The run in ``path`` if it is a complete point that a chain can continue from (a
+    continuum run with its final state, an MD run with its checkpoints beside it)."""
     if not path.exists():
         return None
     try:
         run = load_run(path)
     except RunFileError:
         return None
-    return run if run.complete and run.final_state is not None else None
+    if not run.complete:
+        return None
+    return run if run.model == "md" or run.final_state is not None else None
+
+
+def _next_state(run, path: Path) -> dict | None:
+    """What the next point of the chain starts from."""
+    return {"run_file": str(path)} if run.model == "md" else run.final_state
 
 
 def run_point(
@@ -236,10 +295,14 @@ def run_point(
     run = _finished_run(path)
     reused = run is not None
     if not reused:
-        run = _run_model(spec, p, t_end, state)
+        if spec.model == "md":
+            run = _run_md(spec, p, t_end, state, path)
+        else:
+            run = _run_model(spec, p, t_end, state)
         run.attrs.update({"sweep_direction": direction, "sweep_index": index, "sweep_start": start})
         write_run(path, run)
-    return PointResult(_row(spec, run, direction, index, key), key, run.final_state, reused)
+    row = _row(spec, run, direction, index, key)
+    return PointResult(row, key, _next_state(run, path), reused)
 
 
 def run_chain(

@@ -58,13 +58,6 @@ def _physics(args: argparse.Namespace):
 def cmd_sweep(args: argparse.Namespace) -> int:
     from orchestrate.sweep import SweepSpec, parse_range, run_sweep
 
-    if args.model == "md":
-        raise ParameterError(
-            [
-                "model = 'md' cannot be swept yet: continuing a sheared MD state "
-                "needs restart files of the sheared run; valid: reduced, pde"
-            ]
-        )
     physics = {
         attr: getattr(args, attr) for attr, _ in PHYSICS.values() if attr not in ("V0", "kappa")
     }
@@ -78,6 +71,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         t_point=args.t_point,
         cycles=args.cycles,
         t_min=args.t_min,
+        md=_md_options(args.md),
+        md_cache=args.md_cache,
     )
     rows = run_sweep(
         spec,
@@ -90,6 +85,23 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"wrote {args.out}/sweep.csv ({len(rows)} points)")
     return 0
+
+
+def _md_options(pairs: list[str]) -> dict:
+    """``["grains=500", "Lx=50"]`` as ``{"grains": 500.0, "Lx": 50.0}`` (``--md`` of sweep;
+    :meth:`orchestrate.sweep.SweepSpec.md_parameters` checks the names and types)."""
+    options, problems = {}, []
+    for pair in pairs:
+        name, _, value = pair.partition("=")
+        try:
+            number = float(value)
+        except ValueError:
+            problems.append(f"md = {pair!r} is not NAME=NUMBER")
+            continue
+        options[name] = number
+    if problems:
+        raise ParameterError(problems)
+    return options
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
@@ -502,7 +514,7 @@ def build_parser() -> argparse.ArgumentParser:
     a.set_defaults(func=cmd_analyze)
 
     w = sub.add_parser("sweep", help="V0 sweep with continuation, both directions, resumable")
-    w.add_argument("--model", default="reduced", help="reduced (default) or pde")
+    w.add_argument("--model", default="reduced", help="reduced (default), pde or md")
     w.add_argument("--V0", required=True, help="START:STOP:N pulling speeds")
     w.add_argument("--log", action="store_true", help="geometric spacing of V0")
     w.add_argument("--direction", default="both", help="up, down or both (default)")
@@ -542,6 +554,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="--scheduler local: worker processes (default: the cores)",
     )
+    w.add_argument(
+        "--md",
+        nargs="+",
+        default=[],
+        metavar="NAME=VALUE",
+        help="model md: further stickslip md parameters, e.g. grains=500 Lx=50 preload=0.25",
+    )
+    w.add_argument("--md-cache", default=None, help="model md: the packing cache folder")
     w.add_argument("--out", required=True, help="folder of the sweep (resumed if it exists)")
     w.add_argument("--quiet", action="store_true", help="no progress")
     w.set_defaults(func=cmd_sweep)

@@ -51,13 +51,17 @@ def test_time_step_defaults_to_a_fiftieth_of_the_lightest_pairs_collision_time()
     assert 7e-5 < p.time_step < 9e-5
 
 
-def test_dt_above_a_tenth_of_the_collision_time_is_refused():
+def test_dt_above_the_energy_bound_of_the_collision_time_is_refused():
+    """The bound t_c/25 is the measured one (studies/md_energy_drift.py, docs/md.md)."""
     t_c = MDParameters().collision_time
-    assert MDParameters(dt=t_c / 10).time_step == t_c / 10
+    assert MDParameters(dt=t_c / 25).time_step == t_c / 25
     with pytest.raises(ParameterError) as err:
-        MDParameters(dt=1.01 * t_c / 10)
+        MDParameters(dt=1.01 * t_c / 25)
     (line,) = err.value.problems
-    assert line.startswith("dt = ") and "t_c/10" in line and f"{t_c / 10:.4g}" in line
+    assert line.startswith("dt = ") and "t_c/25" in line and f"{t_c / 25:.4g}]" in line
+    assert "energy bound" in line
+    with pytest.raises(ParameterError, match=r"dt_factor = 20 is outside the valid range \[25,"):
+        MDParameters(dt_factor=20)
 
 
 def test_every_bad_parameter_is_named_with_value_and_range():

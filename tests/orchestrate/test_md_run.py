@@ -175,7 +175,7 @@ def test_bad_parameters_stop_md_before_any_work(tmp_path, capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert "grains = 5 is outside the valid range [10, 100000]" in err
-    assert "dt = 0.01 is outside the valid range" in err and "t_c/10" in err
+    assert "dt = 0.01 is outside the valid range" in err and "t_c/25" in err
     assert not cache.exists() and not out.exists()
     assert main(["md", "--np", "0", "--out", str(out)]) == 2
     assert "np = 0" in capsys.readouterr().err

@@ -79,8 +79,12 @@ def test_ranges_and_bad_input(tmp_path, capsys):
         parse_range("0.1-0.3")
     with pytest.raises(ParameterError, match="direction"):
         SweepSpec(model="reduced", V0=(0.1,), kappas=(2.7,), direction="sideways")
-    assert main(["sweep", "--model", "md", "--V0", "0.01:0.1:2", "--out", str(tmp_path)]) == 2
-    assert "md" in capsys.readouterr().err
+    md = ["sweep", "--model", "md", "--V0", "0.01:0.1:2", "--out", str(tmp_path / "md")]
+    assert main([*md, "--md", "colour=1"]) == 2
+    assert "md option 'colour' is unknown" in capsys.readouterr().err
+    assert main([*md, "--md", "grains=many"]) == 2
+    assert "'grains=many' is not NAME=NUMBER" in capsys.readouterr().err
+    assert not (tmp_path / "md").exists()
     assert main(["sweep", "--V0", "0.01:0.1:2", "--m", "-1", "--out", str(tmp_path / "x")]) == 2
     assert not (tmp_path / "x").exists()
 
