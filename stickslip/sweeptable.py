@@ -11,9 +11,9 @@ format.
 
 from __future__ import annotations
 
-import csv
 import os
-from pathlib import Path
+
+from stickslip.csvtable import read_csv, write_csv
 
 COLUMNS = (
     "model",
@@ -39,22 +39,10 @@ TEXT = {"model", "direction", "regime", "key"}
 
 def write_table(rows: list[dict], path: str | os.PathLike) -> None:
     """Write the rows (sorted by kappa, direction, index) as CSV, atomically."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=COLUMNS)
-            writer.writeheader()
-            for row in sorted(rows, key=lambda r: (r["kappa"], r["direction"], r["index"])):
-                writer.writerow(row)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    order = sorted(rows, key=lambda r: (r["kappa"], r["direction"], r["index"]))
+    write_csv(path, COLUMNS, order)
 
 
 def read_table(path: str | os.PathLike) -> list[dict]:
     """Rows of a sweep table, numbers as floats."""
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    return [{k: (v if k in TEXT else float(v)) for k, v in r.items()} for r in rows]
+    return read_csv(path, TEXT)

@@ -31,9 +31,9 @@ Columns:
 
 from __future__ import annotations
 
-import csv
 import os
-from pathlib import Path
+
+from stickslip.csvtable import read_csv, write_csv
 
 COLUMNS = (
     "scene",
@@ -75,24 +75,12 @@ def parse_settings(text: str) -> dict:
 
 def write_table(rows: list[dict], path: str | os.PathLike) -> None:
     """Write the rows (sorted by scene, observable, model, knob, value) as CSV, atomically."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     order = sorted(
         rows, key=lambda r: (r["scene"], r["observable"], r["model"], r["knob"], r["knob_value"])
     )
-    try:
-        with open(tmp, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=COLUMNS)
-            writer.writeheader()
-            writer.writerows(order)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    write_csv(path, COLUMNS, order)
 
 
 def read_table(path: str | os.PathLike) -> list[dict]:
     """Rows of a trade table, numbers as floats (``sem`` 0 where a table lacks it)."""
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    return [{"sem": 0.0, **{k: (v if k in TEXT else float(v)) for k, v in r.items()}} for r in rows]
+    return [{"sem": 0.0, **row} for row in read_csv(path, TEXT)]
