@@ -43,10 +43,10 @@ from orchestrate.tradeoff import (
     sliding_stress,
     stick_slip_t_end,
 )
-from stickslip.tradetable import parse_settings, read_table
+from stickslip.tradetable import FOLDER, parse_settings, read_table
 from stickslip.validation import ParameterError, in_range, one_of, positive, raise_problems
 
-TABLE = Path(__file__).resolve().parents[1] / "data" / "tradeoff" / "tradeoff.csv"
+TABLE = FOLDER / "tradeoff.csv"
 SAFETY = 2.0
 NEAR = math.log(2.0)  # a table scene within a factor 2 in V0 and kappa counts as near
 MD_QUESTIONS = {

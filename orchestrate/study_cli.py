@@ -9,9 +9,8 @@ import math
 import sys
 from pathlib import Path
 
+from stickslip.tradetable import FOLDER
 from stickslip.validation import one_of, raise_problems
-
-DEFAULT_TRADE_FOLDER = Path(__file__).resolve().parents[1] / "data" / "tradeoff"
 
 
 def cmd_tradeoff(args: argparse.Namespace) -> int:
@@ -53,6 +52,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
         "model": choice.model,
         "settings": choice.settings,
         "why": choice.reason,
+        "table_error_relative": choice.table_error,
         "error_bound_relative": choice.bound,
         "estimated_cost": choice.cost,
     }
@@ -75,7 +75,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     t.add_argument(
         "--out",
-        default=str(DEFAULT_TRADE_FOLDER),
+        default=str(FOLDER),
         help="folder for tradeoff.csv and the Pareto plots (default: data/tradeoff here)",
     )
     t.add_argument("--quick", action="store_true", help="a small study (seconds), for a first look")

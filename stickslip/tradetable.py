@@ -32,8 +32,12 @@ Columns:
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from stickslip.csvtable import read_csv, write_csv
+
+FOLDER = Path(__file__).resolve().parents[1] / "data" / "tradeoff"
+"""Where the repository keeps the generated trade tables and their plots."""
 
 COLUMNS = (
     "scene",
