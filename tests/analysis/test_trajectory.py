@@ -139,13 +139,7 @@ SMALL_RUN = (
 
 
 @pytest.fixture(scope="module")
-def md_run(tmp_path_factory):
-    from orchestrate.lammps_loader import LammpsUnavailable, load_lammps
-
-    try:
-        load_lammps()
-    except LammpsUnavailable as err:  # pragma: no cover - depends on the installation
-        pytest.skip(f"LAMMPS unavailable: {err}")
+def md_run(tmp_path_factory, lammps):
     folder = tmp_path_factory.mktemp("md")
     out = folder / "run.h5"
     cmd = [sys.executable, "-m", "stickslip.cli", "md", *SMALL_RUN]

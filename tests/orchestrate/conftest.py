@@ -11,7 +11,6 @@ from pathlib import Path
 import pytest
 
 from orchestrate.cli import options_for
-from orchestrate.lammps_loader import LammpsUnavailable, load_lammps
 from orchestrate.parameters import MDParameters
 
 SMALL = MDParameters(grains=120, Lx=40.0, ke_tol=1e-5, settle_chunk=1.0, V0=0.05, t_end=0.3)
@@ -24,12 +23,8 @@ def small() -> MDParameters:
 
 
 @pytest.fixture(scope="session")
-def small_cache(tmp_path_factory) -> Path:
+def small_cache(tmp_path_factory, lammps) -> Path:
     """A packing cache holding the small scene's packing (prepared once per session)."""
-    try:
-        load_lammps()
-    except LammpsUnavailable as err:  # pragma: no cover - depends on the installation
-        pytest.skip(f"LAMMPS unavailable: {err}")
     from orchestrate.packing import ensure_packing
 
     cache = tmp_path_factory.getbasetemp() / "md-packings"

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from analysis.statistics import convergence
-from orchestrate.lammps_loader import LammpsUnavailable, load_lammps
 from orchestrate.tradeoff import Resolution
 from stickslip.tradetable import read_table, write_table
 
@@ -31,12 +30,8 @@ def _same(a, b) -> bool:
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
+def quick(tmp_path_factory, lammps):
     """The quick study, run once: (rows, record, runs folder, cache)."""
-    try:
-        load_lammps()
-    except LammpsUnavailable as err:  # pragma: no cover - depends on the installation
-        pytest.skip(f"LAMMPS unavailable: {err}")
     base = tmp_path_factory.mktemp("md_tradeoff")
     runs, cache = base / "runs", base / "cache"
     rows, record = md_tradeoff.md_tradeoff(md_tradeoff.QUICK, runs, cache=cache)
