@@ -7,6 +7,9 @@ Modules, one equation family each:
 * :mod:`continuum.plate` – Eqs. 1, 3–6 (plate, spring, constitutive relation, stick/slip).
 * :mod:`continuum.pde` – the implicit solver of Eqs. 1–6.
 * :mod:`continuum.reduced` – the reduced front model, Eqs. 1 and 9.
+* :mod:`continuum.bdf2`, :mod:`continuum.reduced_steps` – their time steppers (BDF2 for the
+  PDE; BDF up to order 3, written out, for the reduced model), with
+  :mod:`continuum.stepping` (step control, landing on switches).
 * :mod:`continuum.analytic` – closed forms: C0, C1, sigma_slip, Eq. 10, growth rates.
 * :mod:`continuum.sliding` – steady sliding and its linear stability (Fig. 1).
 * :mod:`continuum.stuck_state` – linear stability of the stuck state rho = 1.

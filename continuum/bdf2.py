@@ -1,8 +1,8 @@
 """Variable-step BDF2 for the stick/slip models, with switches located in time.
 
-Both continuum models (:mod:`continuum.pde`, :mod:`continuum.reduced`) are implicit systems
-whose right-hand side changes form at a few switches (stick <-> slip, and for the reduced
-model the small-front cut-off). This module steps any such system:
+The PDE (:mod:`continuum.pde`) is an implicit system whose right-hand side changes form at
+a few switches (stick <-> slip). This module steps any such system (the three-variable
+reduced model has the same rules written out in :mod:`continuum.reduced_steps`):
 
 * steps solve  y_{n+1} - a1 y_n - a2 y_{n-1} = beta h F(y_{n+1})  (variable-step BDF2; backward
   Euler at the start and after each switch, where the history is dropped);
@@ -19,8 +19,7 @@ A system provides:
 ``solve(h, beta, history, guess, mode, forcing) -> y``
     Newton solve of one step (raise :class:`StepFailure` if it fails).
 ``combine(y1, c, y0) -> y``
-    y1 + c (y0 - y1) in the system's own vector type (a numpy array for the PDE, a tuple of
-    floats for the three-variable reduced model, where numpy's per-call cost would dominate).
+    y1 + c (y0 - y1) in the system's own vector type (a numpy array for the PDE).
     Written so that a constant state stays exactly constant: the stuck state rho = 1 is an
     unstable fixed point, and round-off in the history would seed it like noise.
 ``switch_values(y, mode) -> sequence``
@@ -211,7 +210,7 @@ def _error(past: _History, h: float, values, ref, rtol: float) -> float | None:
     the third for BDF2 (LTE = (a1 h^3 + a2 (h + h_prev)^3) [y_{n+1}, .., y_{n-2}]), the
     second (h^2 [y_{n+1}, y_n, y_{n-1}]) while fewer than four points exist. The highest
     divided difference is sum_i y_i / prod_{j != i} (t_i - t_j), written out for three and
-    four points (this runs once per step of the three-variable reduced model).
+    four points.
     """
     ts, obs = past.ts, past.obs
     if len(ts) < 2:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from stickslip.runformat import Profiles, Run, Series
@@ -19,6 +21,16 @@ class _Column:
             self._data = np.concatenate([self._data, np.empty_like(self._data)])
         self._data[self._n] = row
         self._n += 1
+
+    def extend(self, rows: list) -> None:
+        """Append rows (each a tuple of ``width`` numbers)."""
+        width = self._data.shape[1]
+        flat = itertools.chain.from_iterable(rows)
+        block = np.fromiter(flat, float, count=len(rows) * width).reshape(-1, width)
+        while self._n + len(block) > len(self._data):
+            self._data = np.concatenate([self._data, np.empty_like(self._data)])
+        self._data[self._n : self._n + len(block)] = block
+        self._n += len(block)
 
     def array(self) -> np.ndarray:
         return self._data[: self._n].copy()
@@ -48,6 +60,10 @@ class Recorder:
 
     def add_point(self, t: float, Delta: float, V: float, sigma: float, phase: int, *extra: float):
         self._points.append((t, Delta, V, sigma, phase, *extra))
+
+    def add_rows(self, rows) -> None:
+        """Many points at once: rows of (t, Delta, V, sigma, phase, *extra)."""
+        self._points.extend(rows)
 
     def wants_profile(self, t: float) -> bool:
         return self.y is not None and t >= self._next_profile - 1e-12

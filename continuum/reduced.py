@@ -43,21 +43,22 @@ import math
 import time
 
 from continuum.analytic import fluid_root_equal_spacing, front_constants
-from continuum.bdf2 import integrate
 from continuum.parameters import ContinuumParameters, Noise
-from continuum.plate import SLIP, STICK, phase_after_switch, switch_value
+from continuum.plate import SLIP, STICK
 from continuum.recording import Recorder
-from continuum.stepping import StepControl, StepFailure
+from continuum.reduced_steps import DEFAULT_ORDER, FRONT, LINEAR, integrate_reduced
+from continuum.stepping import StepControl
 from stickslip.runformat import Run
-from stickslip.validation import in_range, positive, raise_problems
+from stickslip.validation import in_range, one_of, positive, raise_problems
 
-LINEAR, FRONT = 0, 1
 DEFAULT_XI_C = 1e-2
-DEFAULT_CONTROL = StepControl(rtol=1e-4, h_max=50.0)
+# the first step after a switch is error-controlled (continuum.reduced_steps), so it may try long
+DEFAULT_CONTROL = StepControl(rtol=1e-4, h_max=50.0, h_restart=1e-2)
 
 
 class ReducedFrontModel:
-    """Eqs. 1 and 9 as an implicit system for :func:`continuum.bdf2.integrate`.
+    """Eqs. 1 and 9: their constants, states and validation (stepped by
+    :func:`continuum.reduced_steps.integrate_reduced`).
 
     Parameters
     ----------
@@ -82,7 +83,20 @@ class ReducedFrontModel:
         self.xi_c = float(xi_c)
         rho1 = fluid_root_equal_spacing(params)
         self.fluidity = (1.0 - rho1) ** params.q  # int (1-rho)^q dy per unit depth of fluid
-        self._scale = (1e-2 * params.m / params.kappa, params.V_tr, 1.0)
+        # what each Newton iteration reads, unpacked once per step
+        self.step_constants = (
+            params.kappa,
+            params.mu_f,
+            params.m,
+            params.V0,
+            params.V_tr,
+            self.fluidity,
+            self.nu,
+            self.C0,
+            self.C1,
+            self._lam_a / params.m**2,
+            self._lam_b,
+        )
 
     def _cut_off_problem(self, xi_c: float) -> str | None:
         """Why xi_c cannot separate the two regimes, or None.
@@ -161,111 +175,6 @@ class ReducedFrontModel:
         """xi from the state variable z (ln xi in the linear regime, xi at the front)."""
         return math.exp(z) if regime == LINEAR else z
 
-    def _rate(self, z: float, sigma: float, regime: int):
-        """dz/dt and its partial derivatives d/dz, d/dsigma; also xi and d(ln xi)/dz."""
-        if regime == LINEAR:
-            xi = math.exp(z)
-            nu_over = self.nu * math.exp(-z) if self.nu else 0.0
-            lam = self.growth_rate(sigma)
-            return lam + nu_over, -nu_over, 2.0 * self._lam_a * sigma / self.p.m**2, xi, 1.0
-        taper = 1.0 - 2.0 * z / self.p.m
-        c0s = self.C0 * sigma
-        return (
-            c0s * sigma * taper - self.C1,
-            -2.0 * c0s * sigma / self.p.m,
-            2.0 * c0s * taper,
-            z,
-            1.0 / z,
-        )
-
-    @staticmethod
-    def combine(y1: tuple, c: float, y0: tuple) -> tuple:
-        return tuple(u + c * (v - u) for u, v in zip(y1, y0, strict=True))
-
-    def solve(self, h: float, beta: float, history: tuple, guess: tuple, mode, forcing) -> tuple:
-        p = self.p
-        phase, regime = mode
-        H_D, H_V, H_z = history[0], history[1], history[2]
-        Delta, V, z = guess[0], guess[1], guess[2]
-        bh = beta * h
-        kappa, mu_f, m = p.kappa, p.mu_f, p.m
-        for _ in range(30):
-            if regime == FRONT and z <= 0.0:
-                break
-            if phase == STICK:
-                sigma = -kappa * Delta
-                G, G_z, G_sigma, xi, dlnxi = self._rate(z, sigma, regime)
-                V_Delta = kappa * self.fluidity * xi / mu_f
-                V = V_Delta * Delta
-                r1 = Delta - H_D - bh * (p.V0 - V)
-                r2 = z - H_z - bh * G
-                j11, j12 = 1.0 + bh * V_Delta, bh * V * dlnxi
-                j21, j22 = bh * G_sigma * kappa, 1.0 - bh * G_z
-                det = j11 * j22 - j12 * j21
-                dD = (-r1 * j22 + r2 * j12) / det
-                dz = (-r2 * j11 + r1 * j21) / det
-                dV = 0.0
-            else:
-                xi = self.depth(z, regime)
-                sigma_V = -mu_f / (self.fluidity * xi)
-                sigma = sigma_V * V
-                G, G_z, G_sigma, xi, dlnxi = self._rate(z, sigma, regime)
-                sigma_z = -sigma * dlnxi
-                r1 = Delta - H_D - bh * (p.V0 - V)
-                r2 = m * (V - H_V) - bh * (sigma + kappa * Delta)
-                r3 = z - H_z - bh * G
-                # Jacobian rows (Delta, V, z); row 1 is [1, bh, 0]: eliminate dDelta
-                a21, a22, a23 = -bh * kappa, m - bh * sigma_V, -bh * sigma_z
-                a32, a33 = -bh * G_sigma * sigma_V, 1.0 - bh * (G_z + G_sigma * sigma_z)
-                b22 = a22 - a21 * bh
-                c2 = -r2 + a21 * r1
-                det = b22 * a33 - a23 * a32
-                dV = (c2 * a33 + a23 * r3) / det
-                dz = (-b22 * r3 - a32 * c2) / det
-                dD = -r1 - bh * dV
-            Delta += dD
-            V += dV
-            z += dz
-            if not math.isfinite(Delta + V + z):
-                break
-            if (
-                abs(dD) <= 1e-12 * (1 + abs(Delta))
-                and abs(dz) <= 1e-10 * (1 + abs(z))
-                and abs(dV) <= 1e-12 * p.V_tr
-            ):
-                xi = self.depth(z, regime)
-                if phase == STICK:
-                    sigma = -kappa * Delta
-                    V = kappa * Delta * self.fluidity * xi / mu_f
-                else:
-                    sigma = -mu_f * V / (self.fluidity * xi)
-                return (Delta, V, z, sigma)
-        raise StepFailure(f"Newton did not converge (h={h:g})")
-
-    def switch_values(self, y: tuple, mode):
-        return (switch_value(y[1], self.p.V_tr), self.depth(y[2], mode[1]) - self.xi_c)
-
-    def mode_after(self, mode, k: int):
-        phase, regime = mode
-        if k == 0:
-            return (phase_after_switch(phase), regime)
-        return (phase, FRONT if regime == LINEAR else LINEAR)
-
-    def enter(self, old_mode, new_mode, y: tuple) -> tuple:
-        """Re-express the state for ``new_mode``: z = ln xi (linear) or xi (front)."""
-        if old_mode[1] == new_mode[1]:
-            return y
-        z = math.exp(y[2]) if new_mode[1] == FRONT else math.log(y[2])
-        return (y[0], y[1], z, y[3])
-
-    def error_observables(self, y: tuple, mode):
-        if mode[0] == STICK:
-            return (y[0], y[2]), (self._scale[0], self._scale[2])
-        return y[:3], self._scale
-
-    def max_step(self, mode) -> float:
-        return math.inf
-
 
 def run_reduced(
     params: ContinuumParameters,
@@ -277,26 +186,24 @@ def run_reduced(
     seed: int | None = None,
     initial: dict | None = None,
     progress=None,
+    order: int = DEFAULT_ORDER,
 ) -> Run:
     """Integrate the reduced model (Eqs. 1, 9) from the unloaded, stuck state to t_end.
 
     The model is deterministic (the noise enters as its mean rate); ``seed`` is only stored.
     The series carry ``xi`` as an extra. ``initial`` (``Delta``, ``V``, ``xi``, as in a
-    run's ``final_state``) starts from that state instead.
+    run's ``final_state``) starts from that state instead. ``order``: the highest BDF order
+    of :func:`continuum.reduced_steps.integrate_reduced` (3, or 2 as in the PDE).
     """
-    raise_problems([positive("t_end", t_end)])
+    raise_problems([positive("t_end", t_end), one_of("order", order, (2, 3))])
     system = ReducedFrontModel(params, noise.rate, xi_c)
-    recorder = Recorder(None, 1.0, extra=("xi",))
-
-    def record(t: float, y: tuple, mode) -> None:
-        recorder.add_point(t, y[0], y[1], y[3], mode[0], system.depth(y[2], mode[1]))
-
     y0, mode = system.initial_state() if initial is None else system.state_from(initial)
-    record(0.0, y0, mode)
     wall = time.perf_counter()
-    _, y_end, mode_end, stats = integrate(
-        system, y0, mode, 0.0, t_end, control, record, progress=progress
+    _, y_end, mode_end, stats, rows = integrate_reduced(
+        system, y0, mode, 0.0, t_end, control, progress=progress, order=order
     )
+    recorder = Recorder(None, 1.0, extra=("xi",))
+    recorder.add_rows(rows)
     wall = time.perf_counter() - wall
     run = recorder.to_run(
         model="reduced",
@@ -306,6 +213,7 @@ def run_reduced(
             "xi_c": xi_c,
             "t_end": t_end,
             **control.as_dict(),
+            "order": order,
         },
         seed=seed,
         V0=params.V0,

@@ -93,13 +93,15 @@ def land_on_first_switch(
     y_end,
     g_end: Sequence[float],
     h: float,
+    tolerance: float = LANDED,
 ):
     """Land on the switch crossed first in a step: (y, theta, switches crossed), or None.
 
     The first crossing by linear interpolation may be the wrong one: if the landed point
     shows another switch crossed well before (not within the landing tolerance), the step
     is landed again on that one, within the shorter step. Switches that the final point has
-    just crossed as well are crossed there together, after the landed one.
+    just crossed as well are crossed there together, after the landed one. ``tolerance``:
+    as in :func:`land_on_switch`.
     """
     k = first_crossing(g_start, g_end)
     if k is None:
@@ -113,11 +115,12 @@ def land_on_first_switch(
             y_end,
             g_end[k],
             h * span,
+            tolerance,
         )
         span *= theta
         g = switches_of(y)
         others = [j for j in range(len(g)) if j != k and sign(g[j]) != sign(g_start[j])]
-        together = [j for j in others if abs(g[j]) <= LANDED * max(1.0, abs(g_start[j]))]
+        together = [j for j in others if abs(g[j]) <= tolerance * max(1.0, abs(g_start[j]))]
         earlier = [j for j in others if j not in together]
         if not earlier:
             return y, span, [k, *together]
@@ -133,19 +136,27 @@ def land_on_switch(
     y_end,
     g_end: float,
     h: float,
+    tolerance: float = LANDED,
 ):
-    """Regula falsi on the step fraction theta until the step ends on the switch.
+    """Regula falsi (Illinois) on the step fraction theta until the step ends on the switch.
 
     ``retake(theta)`` takes the step again with length theta h (raising
     :class:`StepFailure` if it cannot); ``switch_of(y)`` is the crossed switch's value.
     Returns (y, theta) of the shortest retaken step found on the far side of the switch,
-    within ``LANDED`` of it (relative to its value at the step's start); raises
+    within ``tolerance`` of it (times max(1, |its value at the step's start|)); raises
     :class:`StepFailure` if it finds none in ``LANDING_ITERATIONS``.
     """
     lo, g_lo, hi, g_hi = 0.0, g_start, 1.0, g_end
+    tolerance *= max(1.0, abs(g_start))
+    # the secant aims just past the switch (half the tolerance beyond it), where a step must
+    # end; w_lo, w_hi are the switch values at the ends less that target, and the Illinois
+    # rule halves the one at the end kept twice in a row, so that the iterates close in from
+    # both sides instead of creeping in from one (a strongly curved switch value)
+    target = 0.5 * tolerance * sign(g_end)
+    w_lo, w_hi, kept = g_lo - target, g_hi - target, 0
     best, best_theta = y_end, 1.0
     for _ in range(LANDING_ITERATIONS):
-        theta = lo - g_lo * (hi - lo) / (g_hi - g_lo)
+        theta = lo - w_lo * (hi - lo) / (w_hi - w_lo)
         theta = min(max(theta, lo + 0.02 * (hi - lo)), hi - 0.02 * (hi - lo))
         try:
             trial = retake(theta)
@@ -155,9 +166,19 @@ def land_on_switch(
         g = switch_of(trial)
         if sign(g) == sign(g_hi):
             hi, g_hi, best, best_theta = theta, g, trial, theta
+            if abs(g) <= tolerance:
+                return best, best_theta
+            w_hi = g - target
+            if kept == 1:
+                w_lo *= 0.5
+            kept = 1
         else:
             lo, g_lo = theta, g
-        if abs(g_hi) <= LANDED * max(1.0, abs(g_start)) or (hi - lo) * h < 1e-12:
+            w_lo = g - target
+            if kept == -1:
+                w_hi *= 0.5
+            kept = -1
+        if (hi - lo) * h < 1e-12:
             return best, best_theta
     # the crossing was not found (retaken steps failed, or the switch value is too
     # nonlinear in the step): the integrator retries the whole step shorter

@@ -28,13 +28,14 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from analysis.slips import slip_statistics
 from continuum.parameters import ContinuumParameters, Noise
 from continuum.pde import run_pde
 from continuum.reduced import DEFAULT_CONTROL as REDUCED_CONTROL
 from continuum.reduced import ReducedFrontModel, run_reduced
+from continuum.reduced_steps import DEFAULT_ORDER as REDUCED_ORDER
 from continuum.sliding import steady_sliding
 from continuum.stepping import StepControl
 from stickslip.tradetable import settings_text
@@ -84,6 +85,8 @@ class Study:
     pde_dt: tuple[float, ...] = (0.04, 0.02, 0.01, 0.005)
     pde_cheap: tuple[tuple[float, float], ...] = ((0.4, 1e-3), (0.2, 1e-4))
     reduced_rtol: tuple[float, ...] = (1e-2, 1e-3, 1e-4)
+    # further BDF orders of the reduced model (its default is 3), at rtol 1e-4
+    reduced_orders: tuple[int, ...] = (2,)
     pde_seeds: tuple[int, ...] = (1, 2, 3)
     # (V0, kappa) of further stick-slip scenes with the models' errors at their defaults
     other_scenes: tuple[tuple[float, float], ...] = ((0.003, 2.7), (0.03, 2.7), (0.01, 10.0))
@@ -101,6 +104,10 @@ class Study:
             for dy, rtol in self.pde_cheap
         ]
         runs += [Resolution("reduced", "rtol", rtol, {"rtol": rtol}) for rtol in self.reduced_rtol]
+        runs += [
+            Resolution("reduced", "order", order, {"rtol": 1e-4, "order": order})
+            for order in self.reduced_orders
+        ]
         runs += [
             Resolution("pde", "seed", seed, {"dy": 0.1, "rtol": 1e-5, "seed": seed})
             for seed in self.pde_seeds
@@ -125,6 +132,7 @@ QUICK = Study(
     pde_dt=(),
     pde_cheap=(),
     reduced_rtol=(1e-3,),
+    reduced_orders=(),
     pde_seeds=(),
     other_scenes=(),
     sliding_dy=(0.4, 0.2, 0.1),
@@ -146,8 +154,9 @@ def run_stick_slip(
         seed = int(s.get("seed", 0))
         run = run_pde(p, noise, t_end=t_end, dy=s.get("dy", 0.1), control=control, seed=seed)
     elif resolution.model == "reduced":
-        control = StepControl(rtol=s.get("rtol", REDUCED_CONTROL.rtol), h_max=REDUCED_CONTROL.h_max)
-        run = run_reduced(p, noise, t_end=t_end, control=control)
+        control = replace(REDUCED_CONTROL, rtol=s.get("rtol", REDUCED_CONTROL.rtol))
+        order = int(s.get("order", REDUCED_ORDER))
+        run = run_reduced(p, noise, t_end=t_end, control=control, order=order)
     else:
         raise ValueError(f"model = {resolution.model!r}: stick-slip runs take pde or reduced")
     stats = slip_statistics(run)

@@ -8,6 +8,7 @@ per problem naming the parameter, its value and its valid range.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -196,7 +197,7 @@ def _noise_and_control(args: argparse.Namespace):
     else:
         from continuum.reduced import DEFAULT_CONTROL
     rtol = DEFAULT_CONTROL.rtol if args.rtol is None else args.rtol
-    return noise, StepControl(rtol=rtol, h_max=DEFAULT_CONTROL.h_max)
+    return noise, dataclasses.replace(DEFAULT_CONTROL, rtol=rtol)
 
 
 def cmd_continuum(args: argparse.Namespace) -> int:

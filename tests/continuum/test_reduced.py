@@ -9,6 +9,7 @@ from analysis.slips import detect_slips
 from continuum.analytic import slip_duration
 from continuum.parameters import ContinuumParameters, Noise
 from continuum.reduced import ReducedFrontModel, run_reduced
+from continuum.reduced_steps import _bdf_weights, _extrapolation_weights
 from continuum.stepping import StepControl
 from stickslip.validation import ParameterError
 
@@ -44,17 +45,21 @@ def test_stick_slip_run_in_the_common_format():
     assert slip.duration == pytest.approx(predicted, rel=0.15)
 
 
-def test_second_order_in_dt():
-    """The reduced model is deterministic: clean BDF2 convergence with fixed steps."""
-    reference = _observables(run_reduced(P, NOISE, t_end=330.0, control=StepControl(dt=0.005)))
-    errors = [
-        np.abs(
-            _observables(run_reduced(P, NOISE, t_end=330.0, control=StepControl(dt=dt))) - reference
-        )
-        for dt in (0.08, 0.04)
-    ]
-    order = np.log2(errors[0] / errors[1])
-    assert np.all((order > 1.7) & (order < 2.5)), order
+@pytest.mark.parametrize("order", [2, 3])
+def test_order_in_dt(order):
+    """The reduced model is deterministic: clean convergence at the BDF order with fixed
+    steps (the extrapolated backward-Euler start after each switch is O(dt^3) locally, so
+    it does not lower order 3). The peak velocity is left out: it is the largest recorded
+    point, whose sampling error (O(dt^2)) mixes with the integration error."""
+
+    def observables(dt):
+        run = run_reduced(P, NOISE, t_end=330.0, control=StepControl(dt=dt), order=order)
+        return np.delete(_observables(run), 3)
+
+    reference = observables(0.005)
+    errors = [np.abs(observables(dt) - reference) for dt in (0.08, 0.04)]
+    measured = np.log2(errors[0] / errors[1])
+    assert np.all((measured > order - 0.5) & (measured < order + 0.5)), measured
 
 
 def test_adaptive_steps_meet_their_tolerance():
@@ -140,3 +145,25 @@ def test_a_layer_that_cannot_hold_the_spring_starts_slipping():
     assert s.extra["phase"][0] == 1
     held = P.kappa * 2.0 * ReducedFrontModel(P, NOISE.rate).fluidity * 0.5 / P.mu_f
     assert s.V[0] == pytest.approx(held, rel=1e-12) and held > P.V_tr
+
+
+def test_order_other_than_2_or_3_is_refused():
+    with pytest.raises(ParameterError, match="order = 4 is not one of 2, 3"):
+        run_reduced(P, NOISE, t_end=10.0, order=4)
+
+
+@pytest.mark.parametrize("nodes", [(0.0, 0.3), (0.0, 0.3, 0.5), (-0.2, 0.0, 0.3, 0.5)])
+def test_step_weights_are_exact_for_polynomials(nodes):
+    """The BDF weights differentiate, and the predictor weights extrapolate, every
+    polynomial of their degree exactly, on uneven points."""
+    T = nodes[-1] + 0.4
+    for degree in range(len(nodes)):
+        y = np.polynomial.Polynomial(np.arange(1.0, degree + 2.0))
+        weights = _extrapolation_weights(list(nodes), T)
+        assert sum(w * y(t) for w, t in zip(weights, nodes, strict=True)) == pytest.approx(y(T))
+    bdf_nodes = list(nodes[-3:]) if len(nodes) > 2 else list(nodes)
+    for degree in range(len(bdf_nodes) + 1):
+        y = np.polynomial.Polynomial(np.arange(1.0, degree + 2.0))
+        bh, cs = _bdf_weights(bdf_nodes, T)
+        history = sum(c * y(t) for c, t in zip(cs, bdf_nodes, strict=True))
+        assert y(T) - history == pytest.approx(bh * y.deriv()(T))
