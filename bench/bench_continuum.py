@@ -10,9 +10,10 @@ paper's noise) for
   short segment (its cost per step does not depend on the phase);
 * the PDE on its default grid with its default adaptive steps, over 1000 time units
   (about ten slip cycles), and with fixed steps dt = 0.01;
-* the reduced model (Eqs. 1, 9) with its default adaptive steps over the same span;
+* the reduced model (Eqs. 1, 9) with its default adaptive steps (BDF up to order 3, rtol
+  1e-4) over the same span, and at order 2 (the PDE's BDF2);
 
-then the ratios and the wall time of one PDE slip cycle. Targets (issue 2): one cycle in
+then the ratios and the wall time of one slip cycle of each. Targets (issue 2): one cycle in
 under 2 s; PDE >= 100x the explicit baseline; reduced >= 100x the PDE.
 """
 
@@ -77,6 +78,7 @@ def main() -> None:
         timings["pde_dt_0.01"] = fixed.wall_time_s / 200.0
         red = run_reduced(P, NOISE, t_end=SPAN)
         timings["reduced"] = red.wall_time_s / SPAN
+        timings["reduced_bdf2"] = run_reduced(P, NOISE, t_end=SPAN, order=2).wall_time_s / SPAN
         for key, value in timings.items():
             best[key] = min(best.get(key, np.inf), value)
     period = slip_statistics(pde)["period_mean"]
@@ -90,9 +92,15 @@ def main() -> None:
     print(
         f"PDE / explicit baseline speed-up: {best['explicit'] / best['pde']:.0f}x (target >= 100x)"
     )
+    reduced_period = slip_statistics(red)["period_mean"]
+    print(
+        f"reduced slip cycle: period {reduced_period:.1f}, "
+        f"{best['reduced'] * reduced_period * 1e3:.2f} ms per cycle"
+    )
     print(
         f"reduced / PDE speed-up:           {best['pde'] / best['reduced']:.1f}x (target >= 100x)"
     )
+    print(f"reduced order 2 / order 3:        {best['reduced_bdf2'] / best['reduced']:.2f}x slower")
     print(f"PDE fixed dt = 0.01 / adaptive:   {best['pde_dt_0.01'] / best['pde']:.1f}x slower")
 
 

@@ -60,8 +60,8 @@ class StepControl:
 
     def as_dict(self) -> dict:
         if self.adaptive:
-            return {"dt": None, "rtol": self.rtol, "h_max": self.h_max}
-        return {"dt": self.dt, "rtol": None, "h_max": None}
+            return {"dt": None, "rtol": self.rtol, "h_max": self.h_max, "h_restart": self.h_restart}
+        return {"dt": self.dt, "rtol": None, "h_max": None, "h_restart": None}
 
 
 SAFETY = 0.8  # adaptive steps aim at this fraction of the tolerance
