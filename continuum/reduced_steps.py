@@ -60,9 +60,10 @@ NEWTON_ITERATIONS = 30
 # Newton converges quadratically (the Jacobian is exact): a correction below this fraction
 # of its variable's scale leaves an error of order its square
 NEWTON_TOLERANCE = 1e-7
-# the largest growth of the step from one step to the next, by BDF order: variable-step
-# BDF2 is zero-stable for ratios below 1 + sqrt(2), BDF3 below about 1.9
-GROWTH_CAP = {1: 2.0, 2: 2.0, 3: 1.8}
+# the largest growth of the step from one step to the next, by the next step's BDF order,
+# inside the known stability bounds on step ratios: 1 + sqrt(2) for variable-step BDF2
+# (Grigorieff), 2.553 for BDF3 (Li and Liao, arXiv:2201.00527)
+GROWTH_CAP = {2: 2.0, 3: 1.8}
 
 
 def integrate_reduced(
