@@ -94,9 +94,11 @@ def write_restart(eng: Engine, run_file: Path, step: int) -> str:
     temporary name that it then renames), between runs, right after a setup (``run 0 pre
     yes``): during a run LAMMPS keeps the contact history in its neighbour lists and copies it
     into the atoms, where ``write_restart`` finds it, only at a setup or reneighbouring. The
-    file is written with ``noinit``: without it ``write_restart`` re-sorts the atoms, and the
-    next run's setup then copies the stale lists back over the history (measured: 4 % of the
-    tangential force on two ranks). Returns the file name.
+    file is written with ``noinit``: without it ``write_restart`` first rebuilds the ghost
+    atoms (and moves atoms between ranks), then copies the history out of the neighbour list
+    of the last setup, whose indices may then name other atoms: those contacts are saved
+    under the wrong partner and come back without history (measured: 4 % of the tangential
+    force on two ranks; 0.8 % in a serial packing, docs/md.md). Returns the file name.
     """
     name = restart_name(run_file, step)
     final = Path(run_file).parent / name

@@ -50,11 +50,13 @@ def _check_history(eng: Engine, written: float, variant: str, source: str) -> fl
     deck's ``run 0`` summed it; ``written`` is the sum when the file was written); refuse to
     run if the history was lost.
 
-    With the plain pair style a packing at rest comes back to 1e-6 here, a sheared state to
-    about 1e-5 (the new run's setup recomputes the sliding contacts' forces from full-step
-    velocities; the step before used half-step ones); with the OpenMP variant LAMMPS restores
-    it only approximately (about 98 % measured). The fraction goes into the run file; beyond
-    ``HISTORY_TOLERANCE`` it is refused (plain) or warned about (OpenMP).
+    Both sums are taken at a setup of the same state (the preparation deck's and the
+    checkpoint's ``run 0`` before ``write_restart noinit``), so with the plain pair style the
+    history comes back to round-off (packings: within 1e-15, measured; a plain
+    ``write_restart`` after a run loses the history of contacts with ghost partners, 0.8 % to
+    1.5 % of the force, docs/md.md); with the OpenMP variant
+    LAMMPS restores it only approximately (about 98 % measured). The fraction goes into the
+    run file; beyond ``HISTORY_TOLERANCE`` it is refused (plain) or warned about (OpenMP).
     """
     restored = eng.global_scalar("ft_sum")
     fraction = restored / written if written > 0 else 1.0
@@ -65,7 +67,8 @@ def _check_history(eng: Engine, written: float, variant: str, source: str) -> fl
             f"{written:.6g} when it was written: LAMMPS did not restore the contact history. "
             "It restores it only into the first granular pair style of a process, and only "
             "for the same style variant: run one sheared run per process (stickslip md does)"
-            f" (variant {variant!r})",
+            f" (variant {variant!r}); a restart file written by a plain write_restart after a "
+            "run (no run 0 and noinit) also loses the history of contacts with ghost atoms",
             "read_restart",
         )
     if not exact:
