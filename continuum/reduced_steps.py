@@ -42,6 +42,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 from operator import mul
+from typing import TYPE_CHECKING
 
 from continuum.plate import SLIP, STICK
 from continuum.stepping import (
@@ -53,6 +54,9 @@ from continuum.stepping import (
     land_on_first_switch,
 )
 from stickslip.validation import one_of, raise_problems
+
+if TYPE_CHECKING:
+    from continuum.reduced import ReducedFrontModel
 
 LINEAR, FRONT = 0, 1
 DEFAULT_ORDER = 3
@@ -67,7 +71,7 @@ GROWTH_CAP = {2: 2.0, 3: 1.8}
 
 
 def integrate_reduced(
-    model,
+    model: ReducedFrontModel,
     y0: tuple,
     mode: tuple[int, int],
     t0: float,
