@@ -18,8 +18,8 @@ def _landing(switch, calls):
 @pytest.mark.parametrize("rate, retakes", [(0.1, 6), (2.0, 12), (5.0, 16)])
 def test_lands_just_past_a_curved_switch_in_few_retakes(rate, retakes):
     """g = exp(rate theta) - c is convex: plain regula falsi keeps one end and creeps in
-    from the other side (27 retakes at rate 5); the landing must end past the switch,
-    within LANDED of it, in few retakes."""
+    from the other side; the landing must end past the switch, within LANDED of it, in few
+    retakes."""
     c = math.exp(0.37 * rate)
 
     def switch(theta):
