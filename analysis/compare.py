@@ -4,7 +4,8 @@ Each run is analysed with its own default thresholds (its V_tr and V_tr_off) unl
 caller fixes them. Differences are relative to the first run. Where the paper states a
 value for the first run's parameters, it is given as a column of its own. Each mean over
 events comes with its standard error, the number of events behind it and the verdict of
-the last-half running-mean rule (:func:`analysis.statistics.convergence`): MD runs hold few
+the last-half running-mean rule (:func:`stickslip.analysis.statistics.convergence`): MD runs hold
+few
 slips.
 """
 
@@ -12,8 +13,8 @@ from __future__ import annotations
 
 import math
 
-from analysis.slips import slip_statistics
-from stickslip.runformat import Run
+from stickslip.analysis.slips import slip_statistics
+from stickslip.core.runformat import Run
 
 STATISTICS = (
     "regime",
@@ -50,7 +51,7 @@ def compare_runs(runs: list[Run], **options) -> list[dict]:
     """One row per statistic: the runs' values, their relative differences to the first run
     (None where not numeric), and the paper's value; for means over events also their
     standard errors (``sem``), event counts (``n``) and convergence verdicts (``verdict``),
-    else None there. ``options`` go to :func:`analysis.slips.slip_statistics`."""
+    else None there. ``options`` go to :func:`stickslip.analysis.slips.slip_statistics`."""
     stats = [slip_statistics(run, **options) for run in runs]
     paper = paper_values(runs[0])
     rows = []

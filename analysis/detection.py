@@ -10,7 +10,7 @@ the event, ``stop`` the first sample after it (``None`` if the series ends insid
   running maximum, ended when the force turns up again by ``drop/4`` (a slip unloads the
   spring; creep and noise do not unload it that far).
 * kinetic-energy bursts: :func:`hysteresis_intervals` on the plate's kinetic energy per unit
-  length, m V^2/2 (see :func:`analysis.slips.detect_slips`).
+  length, m V^2/2 (see :func:`stickslip.analysis.slips.detect_slips`).
 
 ``smooth`` is a running mean over a time window (on uneven sampling too); ``min_duration``
 drops events shorter than that.
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stickslip.validation import non_negative, positive, raise_problems
+from stickslip.core.validation import non_negative, positive, raise_problems
 
 
 def smooth(t: np.ndarray, y: np.ndarray, window: float) -> np.ndarray:

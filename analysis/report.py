@@ -5,7 +5,7 @@ Every measured value is computed here from the run files and sweep table in ``DI
 (made by ``stickslip figures``); nothing is typed in except the paper's statements. MD
 means over slips carry their standard error and the number of slips behind them, and each
 MD run gets a table of how its event statistics converge with the number of slips
-(:func:`analysis.statistics.convergence`).
+(:func:`stickslip.analysis.statistics.convergence`).
 """
 
 from __future__ import annotations
@@ -14,11 +14,12 @@ import html
 import math
 from pathlib import Path
 
-from analysis import load_run
-from analysis.slips import slip_statistics
-from continuum.analytic import front_constants
-from continuum.parameters import ContinuumParameters
-from stickslip.sweeptable import read_table
+from stickslip.analysis import load_run
+from stickslip.analysis.slips import slip_statistics
+from stickslip.continuum.analytic import front_constants
+from stickslip.continuum.parameters import ContinuumParameters
+from stickslip.core.paper import FIGURE_NOISES
+from stickslip.core.sweeptable import read_table
 
 
 def resolution(run) -> str:
@@ -147,7 +148,7 @@ def table_rows(runs: Path) -> list[dict]:
         "linear stability: sliding stable above V0 = 0.229 (README)",
     )
     drops = []
-    for xi_lo, xi_hi in ((1e-8, 1e-7), (1e-7, 1e-6), (1e-6, 1e-5), (1e-5, 1e-4)):
+    for xi_lo, xi_hi in zip(FIGURE_NOISES[:-1], FIGURE_NOISES[1:], strict=True):
         lo = slip_statistics(load_run(runs / f"fig1a_k2.7_xi{xi_lo:g}.h5"))["period_mean"]
         hi = slip_statistics(load_run(runs / f"fig1a_k2.7_xi{xi_hi:g}.h5"))["period_mean"]
         drops.append(lo - hi)

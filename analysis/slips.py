@@ -1,6 +1,6 @@
 """Slip events and their statistics, from any run file's time series.
 
-Events come from one of three detectors (:mod:`analysis.detection`), chosen by ``method``:
+Events come from one of three detectors (:mod:`stickslip.analysis.detection`), chosen by ``method``:
 
 * ``"velocity"`` (default): the plate velocity rises to ``v_on`` and falls below ``v_off``.
   For the continuum models both default to the model's V_tr, so an event is exactly a slip
@@ -26,10 +26,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from analysis.detection import force_drop_intervals, hysteresis_intervals, smooth
-from analysis.statistics import CONVERGENCE_RULE, convergence, summarize
-from stickslip.runformat import Run
-from stickslip.validation import non_negative, one_of, positive, raise_problems
+from stickslip.analysis.detection import force_drop_intervals, hysteresis_intervals, smooth
+from stickslip.analysis.statistics import CONVERGENCE_RULE, convergence, summarize
+from stickslip.core.runformat import Run
+from stickslip.core.validation import non_negative, one_of, positive, raise_problems
 
 METHODS = ("velocity", "force", "kinetic")
 
@@ -236,7 +236,7 @@ def slip_statistics(run: Run, *, skip: int = 1, **detection) -> dict:
     averages over whole cycles (from the first analysed onset to the last), or for sliding
     over the second half of the run. ``*_n`` is the number of events behind each mean, and
     ``convergence`` how each mean settles as events are added
-    (:func:`analysis.statistics.convergence`). ``detection`` goes to :func:`detect_slips`.
+    (:func:`stickslip.analysis.statistics.convergence`). ``detection`` goes to :func:`detect_slips`.
     """
     raise_problems([non_negative("skip", skip)])
     s = run.series

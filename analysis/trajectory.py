@@ -19,7 +19,7 @@ velocities sqrt(g d_p). It is opened as an :class:`MDAnalysis.Universe` with
 From each frame (:func:`layer_profiles`): the plate's height, the centre of mass of its atoms
 (the run's ``plate_height`` series), and its x velocity; and, in depth bins below the
 plate's bottom surface (its height minus its disks' radius: 0 there, negative below; the
-run's :class:`orchestrate.profiles.DepthBins`),
+run's :class:`stickslip.core.grains.DepthBins`),
 
 * v_x(y): the mean x velocity of the grains whose centres lie in a bin (as the run's stored
   profiles count them, grains beyond the last bin in it), divided by the plate velocity;
@@ -43,12 +43,9 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrate.profiles import DepthBins
-from orchestrate.snapshot import GRAIN_TYPE
-from stickslip.runformat import Run, git_commit, package_version
-from stickslip.validation import ParameterError, positive, raise_problems
-
-PLATE_TYPE = 3  # the plate's disks (lmp_inputs/prepare.lmp.j2)
+from stickslip.core.grains import GRAIN_TYPE, PLATE_TYPE, DepthBins
+from stickslip.core.runformat import Run, git_commit, package_version
+from stickslip.core.validation import ParameterError, positive, raise_problems
 
 
 def open_trajectory(path: str | os.PathLike, time_step: float):

@@ -24,13 +24,13 @@ import time
 
 import numpy as np
 
-from analysis.slips import slip_statistics
-from continuum.order_parameter import DepthGrid, reaction
-from continuum.parameters import ContinuumParameters, Noise
-from continuum.pde import DEFAULT_DY, run_pde
-from continuum.plate import fluidity_integral
-from continuum.reduced import run_reduced
-from continuum.stepping import StepControl
+from stickslip.analysis.slips import slip_statistics
+from stickslip.continuum.order_parameter import DepthGrid, reaction
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.pde import DEFAULT_DY, run_pde
+from stickslip.continuum.plate import fluidity_integral
+from stickslip.continuum.reduced import run_reduced
+from stickslip.continuum.stepping import StepControl
 
 P = ContinuumParameters()
 NOISE = Noise.from_per_step(1e-6, 0.01)

@@ -14,7 +14,7 @@ found in the cache) first and not timed. The machine's load average is printed, 
 work on the cores changes every number (OpenMP threads suffer most).
 
 ``--statistics`` measures instead whether runs that part ways agree statistically
-(:mod:`orchestrate.agreement`): one scene in steady sliding (V0 = 1, kappa = 500) run
+(:mod:`stickslip.analysis.agreement`): one scene in steady sliding (V0 = 1, kappa = 500) run
 uninterrupted on one rank, stopped by SIGTERM half way and resumed (``--resume``), and on two
 ranks; it prints the mean and spread of sigma and V after t = 5 with their standard errors,
 the discrepancies in standard errors, and the wall times side by side (the speed-up of
@@ -39,13 +39,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from orchestrate.agreement import discrepancy, window_statistics
-from orchestrate.cli import options_for
-from orchestrate.decks import render_shear
-from orchestrate.lammps_loader import load_lammps
-from orchestrate.packing import ensure_packing, lmp_executable
-from orchestrate.parameters import MDParameters
-from stickslip.runformat import read_run
+from stickslip.analysis.agreement import discrepancy, window_statistics
+from stickslip.core.runformat import read_run
+from stickslip.orchestrate.decks import render_shear
+from stickslip.orchestrate.lammps_loader import load_lammps
+from stickslip.orchestrate.launch import options_for
+from stickslip.orchestrate.packing import ensure_packing, lmp_executable
+from stickslip.orchestrate.parameters import MDParameters
 
 PERFORMANCE = re.compile(r"Performance:.*?([\d.]+) ([kMG]?)atom-step/s")
 PREFIX = {"": 1.0, "k": 1e3, "M": 1e6, "G": 1e9}

@@ -13,7 +13,7 @@ import argparse
 import tempfile
 import time
 
-from orchestrate.sweep import SweepSpec, parse_range, run_sweep
+from stickslip.campaigns.sweep import SweepSpec, parse_range, run_sweep
 
 
 def main() -> None:

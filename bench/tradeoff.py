@@ -2,7 +2,7 @@
 
     python bench/tradeoff.py [--quick] [--out DIR]
 
-Runs the study of :mod:`orchestrate.tradeoff` (``stickslip tradeoff`` writes the same rows
+Runs the study of :mod:`stickslip.campaigns.tradeoff` (``stickslip tradeoff`` writes the same rows
 to ``data/tradeoff``), and prints for each stick-slip scene the cost of every resolution
 relative to the PDE at its defaults (dy = 0.1, rtol 1e-5), with its error in the period and
 the slip duration: the ratios hold on a noisy machine, the absolute times drift.
@@ -14,8 +14,8 @@ import argparse
 import math
 from pathlib import Path
 
-from orchestrate.tradeoff import QUICK, Study, continuum_tradeoff
-from stickslip.tradetable import write_table
+from stickslip.campaigns.tradeoff import QUICK, Study, continuum_tradeoff
+from stickslip.core.tradetable import write_table
 
 DEFAULT = "dy=0.1 rtol=1e-05"
 

@@ -38,8 +38,8 @@ import math
 
 import numpy as np
 
-from continuum.order_parameter import bistability_edge
-from continuum.parameters import ContinuumParameters
+from stickslip.continuum.order_parameter import bistability_edge
+from stickslip.continuum.parameters import ContinuumParameters
 
 
 def fluid_root_equal_spacing(p: ContinuumParameters) -> float:

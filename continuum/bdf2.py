@@ -1,8 +1,8 @@
 """Variable-step BDF2 for the stick/slip models, with switches located in time.
 
-The PDE (:mod:`continuum.pde`) is an implicit system whose right-hand side changes form at
+The PDE (:mod:`stickslip.continuum.pde`) is an implicit system whose right-hand side changes form at
 a few switches (stick <-> slip). This module steps any such system (the three-variable
-reduced model has the same rules written out in :mod:`continuum.reduced_steps`):
+reduced model has the same rules written out in :mod:`stickslip.continuum.reduced_steps`):
 
 * steps solve  y_{n+1} - a1 y_n - a2 y_{n-1} = beta h F(y_{n+1})  (variable-step BDF2; backward
   Euler at the start and after each switch, where the history is dropped);
@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from continuum.stepping import (
+from stickslip.continuum.stepping import (
     SAFETY,
     Stats,
     StepControl,

@@ -18,12 +18,17 @@ y_{N-1} = -Ly; the no-flux ends use mirror ghost nodes, and integrals use the tr
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from continuum.parameters import ContinuumParameters
-from stickslip.validation import in_range, positive, raise_problems
+from stickslip.continuum.parameters import ContinuumParameters
+from stickslip.core.validation import in_range, positive, raise_problems
+
+DEFAULT_DY = 0.1
+"""The default grid spacing of Eq. 2 [d_p] (the trade table: the period to 1.5e-4 with
+rtol 1e-5)."""
 
 
 def stress_ratio(sigma: float, m: float, y: np.ndarray) -> np.ndarray:
@@ -52,6 +57,29 @@ def reaction_with_derivatives(rho: np.ndarray, delta: np.ndarray, p: ContinuumPa
     df_drho = quad + 2.0 * deficit * shifted
     df_ddelta = (-2.0 * p.A) * (deficit * e) * delta
     return f, df_drho, df_ddelta
+
+
+@dataclass(frozen=True)
+class Reaction:
+    """The local term f(rho, delta) of an order-parameter equation of the form of Eq. 2.
+
+    Attributes
+    ----------
+    model : str
+        The name runs with this term carry (the run file's ``model``).
+    with_derivatives : callable
+        ``with_derivatives(rho, delta, p)`` -> (f, df/drho, df/ddelta), arrays like ``rho``.
+    parameters : dict
+        The term's own parameters beyond :class:`ContinuumParameters`, stored with a run.
+    """
+
+    model: str
+    with_derivatives: Callable[[np.ndarray, np.ndarray, ContinuumParameters], tuple]
+    parameters: dict = field(default_factory=dict)
+
+
+EQ2 = Reaction("pde", reaction_with_derivatives)
+"""Eq. 2 as the paper prints it: the solid rho = 1 is a root at every delta."""
 
 
 def fluid_roots(delta: float, p: ContinuumParameters) -> tuple[float, float]:

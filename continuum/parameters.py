@@ -11,12 +11,14 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from stickslip.validation import in_range, non_negative, positive, raise_problems
-
-PAPER_NOISE = 1e-6
-"""The paper's xi: the largest value subtracted from rho per node and time step."""
-NOISE_REFERENCE_DT = 0.01
-"""The time step at which ``PAPER_NOISE`` is taken when no step is given: rate 1e-4."""
+from stickslip.core.paper import (
+    NOISE_PER_STEP,
+    NOISE_STEP,
+    PLATE_MASS,
+    PULLING_SPEED,
+    SPRING_CONSTANT,
+)
+from stickslip.core.validation import in_range, non_negative, positive, raise_problems
 
 
 @dataclass(frozen=True)
@@ -46,9 +48,9 @@ class ContinuumParameters:
         Depth of the layer modelled, y in [-Ly, 0] (Eq. 2). Units: d_p.
     """
 
-    m: float = 20.0
-    kappa: float = 2.7
-    V0: float = 0.01
+    m: float = PLATE_MASS
+    kappa: float = SPRING_CONSTANT
+    V0: float = PULLING_SPEED
     rho_star: float = 0.6
     delta_star: float = 0.25
     A: float = 25.0
@@ -117,6 +119,11 @@ class Noise:
         """The paper's noise: xi per time step of length dt."""
         raise_problems([non_negative("noise", xi), positive("dt", dt)])
         return cls(rate=xi / dt, per_step=xi)
+
+    @classmethod
+    def paper(cls) -> Noise:
+        """The paper's noise: xi = 1e-6 per step of 0.01, a rate of 1e-4."""
+        return cls.from_per_step(NOISE_PER_STEP, NOISE_STEP)
 
     def as_dict(self) -> dict[str, float | None]:
         return {"noise_rate": self.rate, "noise": self.per_step}

@@ -2,7 +2,7 @@ r"""Implicit time stepping of the continuum theory, Eqs. 1–6.
 
 Unknowns at each step: rho at the N grid nodes, the shear stress sigma, the spring
 deflection Delta and the plate velocity V. One system covers both phases
-(:mod:`continuum.plate`):
+(:mod:`stickslip.continuum.plate`):
 
 .. math::
 
@@ -24,7 +24,7 @@ The switch time (V crossing V_tr) is located by re-taking the step that crosses 
 shorter length, so that the switch does not cost an order of accuracy.
 
 Noise: each step of length h subtracts from every node a value uniform in [0, rate h]
-(:class:`continuum.parameters.Noise`); the same seed gives the same run.
+(:class:`stickslip.continuum.parameters.Noise`); the same seed gives the same run.
 
 rho is kept <= 1 after each step. Above the solid, Eq. 2 has the root rho_2 > 1 once
 delta > delta_c, and rho = 1 is unstable towards it; the noise only lowers rho, but an
@@ -40,10 +40,10 @@ import time
 import numpy as np
 from scipy.linalg.lapack import dgtsv, dstebz
 
-from continuum.bdf2 import integrate
-from continuum.order_parameter import DepthGrid, reaction_with_derivatives
-from continuum.parameters import ContinuumParameters, Noise
-from continuum.plate import (
+from stickslip.continuum.bdf2 import integrate
+from stickslip.continuum.order_parameter import DEFAULT_DY, EQ2, DepthGrid, Reaction
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.plate import (
     SLIP,
     STICK,
     fluidity_integral,
@@ -52,17 +52,16 @@ from continuum.plate import (
     switch_value,
     velocity_profile,
 )
-from continuum.recording import Recorder
-from continuum.stepping import StepControl, StepFailure
-from stickslip.runformat import Run
-from stickslip.validation import in_range, positive, raise_problems
+from stickslip.continuum.recording import Recorder
+from stickslip.continuum.stepping import StepControl, StepFailure
+from stickslip.core.runformat import Run
+from stickslip.core.validation import in_range, positive, raise_problems
 
-DEFAULT_DY = 0.1
 DEFAULT_CONTROL = StepControl(rtol=1e-5, h_max=0.3)
 
 
 class ImplicitGLPlate:
-    """Discretised Eqs. 1–6 as an implicit system for :func:`continuum.bdf2.integrate`.
+    """Discretised Eqs. 1–6 as an implicit system for :func:`stickslip.continuum.bdf2.integrate`.
 
     The state vector is ``[rho_0 .. rho_{N-1}, sigma, Delta, V]``; the mode is the phase.
 
@@ -79,6 +78,8 @@ class ImplicitGLPlate:
     newton_tol : float
         Newton stops when the update is below this (absolute for rho, relative for sigma
         and Delta, relative to V_tr for V).
+    reaction : Reaction
+        The local term of Eq. 2 (default: Eq. 2 itself).
     """
 
     def __init__(
@@ -87,8 +88,10 @@ class ImplicitGLPlate:
         grid: DepthGrid,
         growth_step: float = 0.1,
         newton_tol: float = 1e-10,
+        reaction: Reaction = EQ2,
     ):
         self.p = params
+        self.reaction = reaction.with_derivatives
         self.grid = grid
         self.n = grid.size
         self.growth_step = growth_step
@@ -98,7 +101,7 @@ class ImplicitGLPlate:
         self._d_upper = params.D * upper
         self._d_diag = params.D * diag
         self._inv_pressure = 1.0 / (params.m - grid.y)
-        self._last_f_rho = reaction_with_derivatives(np.ones(grid.size), 0.0 * grid.y, params)[1]
+        self._last_f_rho = self.reaction(np.ones(grid.size), 0.0 * grid.y, params)[1]
         self._perturbed = True
         self._scale_slip = (1e-2 * params.m / params.kappa, params.V_tr)
 
@@ -137,7 +140,7 @@ class ImplicitGLPlate:
         weights, inv_p, qm1 = grid.weights, self._inv_pressure, p.q - 1.0
         tol = self.newton_tol
         for _ in range(12):
-            f, f_rho, f_delta = reaction_with_derivatives(rho, -sigma * inv_p, p)
+            f, f_rho, f_delta = self.reaction(rho, -sigma * inv_p, p)
             u = solid_deficit(rho)
             u_q1 = u**qm1
             I = weights @ (u_q1 * u)
@@ -231,6 +234,7 @@ def run_pde(
     profile_interval: float = 0.5,
     initial: dict | None = None,
     progress=None,
+    reaction: Reaction = EQ2,
 ) -> Run:
     """Integrate Eqs. 1–6 from the stuck, unloaded state (rho = 1, Delta = V = 0) to t_end.
 
@@ -259,6 +263,9 @@ def run_pde(
         layer cannot hold the spring (Eq. 6 gives V >= V_tr), then at that V.
     progress : callable, optional
         Called as ``progress(t, t_end)`` from time to time.
+    reaction : Reaction
+        The local term of Eq. 2 (default: Eq. 2 itself); the run carries its model name and
+        parameters.
 
     Returns
     -------
@@ -274,7 +281,9 @@ def run_pde(
         ]
     )
     grid = DepthGrid.uniform(params.Ly, dy)
-    system = ImplicitGLPlate(params, grid, growth_step=(4.5 * control.rtol) ** (1.0 / 3.0))
+    system = ImplicitGLPlate(
+        params, grid, growth_step=(4.5 * control.rtol) ** (1.0 / 3.0), reaction=reaction
+    )
     rng = np.random.default_rng(seed)
     recorder = Recorder(grid.y, profile_interval, extra=("rho_surface",))
 
@@ -322,8 +331,8 @@ def run_pde(
         **control.as_dict(),
     }
     run = recorder.to_run(
-        model="pde",
-        parameters={**params.as_dict(), **noise.as_dict(), **settings},
+        model=reaction.model,
+        parameters={**params.as_dict(), **reaction.parameters, **noise.as_dict(), **settings},
         seed=seed,
         V0=params.V0,
         kappa=params.kappa,

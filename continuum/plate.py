@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from continuum.order_parameter import DepthGrid
+from stickslip.continuum.order_parameter import DepthGrid
 
 STICK = 0
 SLIP = 1

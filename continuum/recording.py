@@ -6,7 +6,7 @@ import itertools
 
 import numpy as np
 
-from stickslip.runformat import Profiles, Run, Series
+from stickslip.core.runformat import Profiles, Run, Series
 
 
 class _Column:

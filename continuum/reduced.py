@@ -1,7 +1,7 @@
 r"""The reduced front model: the plate (Eq. 1) and the depth xi of the fluidised layer (Eq. 9).
 
 The layer is a front of the form of Eq. 8 at depth xi(t), fluid (rho = rho_1) above it. Its
-motion follows from the solvability condition of Eq. 7 (see :mod:`continuum.analytic`):
+motion follows from the solvability condition of Eq. 7 (see :mod:`stickslip.continuum.analytic`):
 
 .. math::
 
@@ -29,7 +29,8 @@ int (1-rho)^q dy = (1-rho_1)^q xi, so
 
 not the printed sigma = -mu_f V [(1-rho_1) xi]^{-q}, whose exponent on xi does not follow from
 Eq. 4 (tested in ``tests/continuum/test_analytic.py``). Stick and slip and their switch at
-V_tr are as in the PDE (:mod:`continuum.plate`): in stick sigma = -kappa Delta and V from the
+V_tr are as in the PDE (:mod:`stickslip.continuum.plate`): in stick sigma = -kappa Delta and V from
+the
 same relation.
 
 The state vector is ``[Delta, V, z, sigma]`` with z = ln xi in the linear regime (where xi
@@ -42,14 +43,14 @@ from __future__ import annotations
 import math
 import time
 
-from continuum.analytic import fluid_root_equal_spacing, front_constants
-from continuum.parameters import ContinuumParameters, Noise
-from continuum.plate import SLIP, STICK
-from continuum.recording import Recorder
-from continuum.reduced_steps import DEFAULT_ORDER, FRONT, LINEAR, integrate_reduced
-from continuum.stepping import StepControl
-from stickslip.runformat import Run
-from stickslip.validation import in_range, one_of, positive, raise_problems
+from stickslip.continuum.analytic import fluid_root_equal_spacing, front_constants
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.plate import SLIP, STICK
+from stickslip.continuum.recording import Recorder
+from stickslip.continuum.reduced_steps import DEFAULT_ORDER, FRONT, LINEAR, integrate_reduced
+from stickslip.continuum.stepping import StepControl
+from stickslip.core.runformat import Run
+from stickslip.core.validation import in_range, one_of, positive, raise_problems
 
 DEFAULT_XI_C = 1e-2
 # the first step after a switch is error-controlled (continuum.reduced_steps), so it may try long
@@ -58,7 +59,7 @@ DEFAULT_CONTROL = StepControl(rtol=1e-4, h_max=50.0, h_restart=1e-2)
 
 class ReducedFrontModel:
     """Eqs. 1 and 9: their constants, states and validation (stepped by
-    :func:`continuum.reduced_steps.integrate_reduced`).
+    :func:`stickslip.continuum.reduced_steps.integrate_reduced`).
 
     Parameters
     ----------
@@ -193,7 +194,7 @@ def run_reduced(
     The model is deterministic (the noise enters as its mean rate); ``seed`` is only stored.
     The series carry ``xi`` as an extra. ``initial`` (``Delta``, ``V``, ``xi``, as in a
     run's ``final_state``) starts from that state instead. ``order``: the highest BDF order
-    of :func:`continuum.reduced_steps.integrate_reduced` (3, or 2 as in the PDE).
+    of :func:`stickslip.continuum.reduced_steps.integrate_reduced` (3, or 2 as in the PDE).
     """
     raise_problems([positive("t_end", t_end), one_of("order", order, (2, 3))])
     system = ReducedFrontModel(params, noise.rate, xi_c)

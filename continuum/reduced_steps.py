@@ -1,11 +1,11 @@
 r"""Variable-step BDF for the reduced front model, written out for its three variables.
 
-The reduced model (:mod:`continuum.reduced`) is an ODE in (Delta, V, z): in stick (Eqs. 5,
+The reduced model (:mod:`stickslip.continuum.reduced`) is an ODE in (Delta, V, z): in stick (Eqs. 5,
 6) Delta and z, with V and sigma following from them; in slip (Eqs. 1, 4) all three. z is
 ln xi below the cut-off xi_c (the linear regime) and xi at the front (Eq. 9).
 
-The method follows :mod:`continuum.bdf2` (steps that cross a switch are taken again,
-shorter, until they end on it, :func:`continuum.stepping.land_on_first_switch`; a step
+The method follows :mod:`stickslip.continuum.bdf2` (steps that cross a switch are taken again,
+shorter, until they end on it, :func:`stickslip.continuum.stepping.land_on_first_switch`; a step
 whose Newton iteration fails is retried at a quarter of its length; the same acceptance
 and growth rules), with three differences:
 
@@ -42,10 +42,10 @@ import math
 from collections import deque
 from collections.abc import Callable
 from operator import mul
-from typing import TYPE_CHECKING
+from typing import Protocol
 
-from continuum.plate import SLIP, STICK
-from continuum.stepping import (
+from stickslip.continuum.plate import SLIP, STICK
+from stickslip.continuum.stepping import (
     LANDED,
     SAFETY,
     Stats,
@@ -53,10 +53,7 @@ from continuum.stepping import (
     StepFailure,
     land_on_first_switch,
 )
-from stickslip.validation import one_of, raise_problems
-
-if TYPE_CHECKING:
-    from continuum.reduced import ReducedFrontModel
+from stickslip.core.validation import one_of, raise_problems
 
 LINEAR, FRONT = 0, 1
 DEFAULT_ORDER = 3
@@ -70,8 +67,18 @@ NEWTON_TOLERANCE = 1e-7
 GROWTH_CAP = {2: 2.0, 3: 1.8}
 
 
+class FrontModel(Protocol):
+    """What the stepper reads of the model (:class:`stickslip.continuum.reduced.
+    ReducedFrontModel`): its constants, its cut-off and xi from the state variable z."""
+
+    step_constants: tuple
+    xi_c: float
+
+    def depth(self, z: float, regime: int) -> float: ...
+
+
 def integrate_reduced(
-    model: ReducedFrontModel,
+    model: FrontModel,
     y0: tuple,
     mode: tuple[int, int],
     t0: float,
@@ -82,8 +89,8 @@ def integrate_reduced(
 ) -> tuple[float, tuple, tuple[int, int], Stats, list]:
     """Step the reduced model from (t0, y0 = (Delta, V, z, sigma), mode) to t_end.
 
-    ``model`` is a :class:`continuum.reduced.ReducedFrontModel`; ``order`` the highest BDF
-    order (2 or 3). Fixed steps (``control.dt``) use it too.
+    ``model`` is a :class:`stickslip.continuum.reduced.ReducedFrontModel`; ``order`` the
+    highest BDF order (2 or 3). Fixed steps (``control.dt``) use it too.
 
     Returns the final (t, y, mode), the step counts, and the accepted points as rows
     (t, Delta, V, sigma, phase, xi), the first one the start. A step that ends on a switch

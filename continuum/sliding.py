@@ -31,10 +31,14 @@ import numpy as np
 from scipy.linalg import eigvals
 from scipy.linalg.lapack import dgtsv
 
-from continuum.order_parameter import DepthGrid, reaction_with_derivatives
-from continuum.parameters import ContinuumParameters
-from continuum.plate import fluidity_integral, fluidity_integral_gradient, velocity_profile
-from stickslip.validation import positive, raise_problems
+from stickslip.continuum.order_parameter import DEFAULT_DY, DepthGrid, reaction_with_derivatives
+from stickslip.continuum.parameters import ContinuumParameters
+from stickslip.continuum.plate import (
+    fluidity_integral,
+    fluidity_integral_gradient,
+    velocity_profile,
+)
+from stickslip.core.validation import positive, raise_problems
 
 
 @dataclass(frozen=True)
@@ -105,7 +109,7 @@ def _newton(
 
 
 def steady_sliding(
-    p: ContinuumParameters, dy: float = 0.1, guess: SteadySliding | None = None
+    p: ContinuumParameters, dy: float = DEFAULT_DY, guess: SteadySliding | None = None
 ) -> SteadySliding:
     """The stationary sliding state at V0 (pseudo-time continuation, then Newton).
 
@@ -176,7 +180,7 @@ def stability_threshold(
     p: ContinuumParameters,
     V0_low: float = 0.02,
     V0_high: float = 1.0,
-    dy: float = 0.1,
+    dy: float = DEFAULT_DY,
     rtol: float = 1e-4,
 ) -> float:
     """The V0 above which steady sliding is linearly stable (bisection in log V0).

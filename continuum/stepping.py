@@ -1,6 +1,6 @@
 """Step control, step counts, and landing a time step on a switch.
 
-The integrator (:mod:`continuum.bdf2`, which steps both continuum models) takes a step,
+The integrator (:mod:`stickslip.continuum.bdf2`, which steps both continuum models) takes a step,
 compares the system's switch values (stick <-> slip, or a change of the model's regime) at
 its start and end, and if one changed sign takes the step again, shorter, until it ends on
 the switch. Ending exactly there keeps the order of accuracy across the switch and gives the
@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from stickslip.validation import in_range, raise_problems
+from stickslip.core.validation import in_range, raise_problems
 
 LANDING_ITERATIONS = 40
 LANDED = 1e-9  # a switch value this close to 0 (relative to its start) counts as landed

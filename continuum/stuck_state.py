@@ -9,7 +9,7 @@ Perturbations u = 1 - rho of the solid obey the linearised Eq. 2,
 
 with no-flux ends and delta(y) = delta_0 m/(m - y), delta_0 = |sigma|/m the stress ratio at
 the plate. Without diffusion and depth dependence, rho = 1 loses stability at the bistable
-edge delta_c (:func:`continuum.order_parameter.bistability_edge`); here only a layer near
+edge delta_c (:func:`stickslip.continuum.order_parameter.bistability_edge`); here only a layer near
 the surface is past delta_c, and diffusion into the stable depth raises the threshold.
 The threshold delta_0 at which the leading eigenvalue crosses zero is the lowest stress
 ratio at which a slip can start; a slip onset in the PDE lies above it by the time the
@@ -22,8 +22,12 @@ import numpy as np
 from scipy.linalg.lapack import dstebz
 from scipy.optimize import brentq
 
-from continuum.order_parameter import DepthGrid, bistability_edge, reaction_with_derivatives
-from continuum.parameters import ContinuumParameters
+from stickslip.continuum.order_parameter import (
+    DepthGrid,
+    bistability_edge,
+    reaction_with_derivatives,
+)
+from stickslip.continuum.parameters import ContinuumParameters
 
 
 def stuck_growth_rate(delta0: float, p: ContinuumParameters, dy: float = 0.05) -> float:

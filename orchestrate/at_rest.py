@@ -6,33 +6,27 @@ Criteria (issue 3):
 * the plate stays: its height and x position move by less than ``PLATE_DRIFT`` = 0.01 d_p
   over the run;
 * hydrostatic: the time-averaged vertical normal stress P(y) from the contacts
-  (:mod:`orchestrate.stress`) is within ``HYDROSTATIC_TOL`` = 10 % of the weight of the plate
+  (:mod:`stickslip.orchestrate.stress`) is within ``HYDROSTATIC_TOL`` = 10 % of the weight of the
+  plate
   and the grains above, W(y), at every cut at least ``EDGE`` = 2 d_p from both walls;
 * stuck: the order parameter averaged over the layer is at least ``RHO_STUCK`` = 0.9 in every
   stored profile (the threshold is this module's reading of "high").
 
-Run as ``python -m orchestrate.at_rest --grains 1000 --t-end 20 --out at_rest.h5``; it prints
-one JSON object and exits with status 0 if every criterion holds, 1 if one fails.
+Run as ``stickslip at-rest --grains 1000 --t-end 20 --out at_rest.h5``; it prints one JSON
+object and exits with status 0 if every criterion holds, 1 if one fails.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-from pathlib import Path
-
 import numpy as np
 
-from orchestrate import mpi
-from orchestrate.engine import LammpsError
-from orchestrate.packing import Packing, ensure_packing
-from orchestrate.parameters import WALL_DIAMETER, MDParameters
-from orchestrate.shear import run_md
-from orchestrate.snapshot import Snapshot
-from orchestrate.stress import contact_load, hydrostatic_load
-from stickslip.runformat import write_run
-from stickslip.validation import ParameterError
+from stickslip.core.validation import ParameterError
+from stickslip.orchestrate import mpi
+from stickslip.orchestrate.packing import Packing
+from stickslip.orchestrate.parameters import WALL_DIAMETER, MDParameters
+from stickslip.orchestrate.shear import run_md
+from stickslip.orchestrate.snapshot import Snapshot
+from stickslip.orchestrate.stress import contact_load, hydrostatic_load
 
 PLATE_DRIFT = 0.01
 HYDROSTATIC_TOL = 0.10
@@ -90,37 +84,3 @@ def at_rest_check(p: MDParameters, packing: Packing, *, threads: int = 1, progre
         )
         report["stuck_ok"] = bool(report["rho_layer_min"] >= RHO_STUCK)
     return report, run
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m orchestrate.at_rest", description=__doc__)
-    parser.add_argument("--grains", type=int, default=1000)
-    parser.add_argument("--Lx", type=float, default=100.0)
-    parser.add_argument("--t-end", type=float, default=20.0)
-    parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--cache", default=None)
-    parser.add_argument("--out", default=None, help="also write the run file here")
-    args = parser.parse_args(argv)
-    try:
-        p = MDParameters(V0=0.0, grains=args.grains, Lx=args.Lx, t_end=args.t_end, seed=args.seed)
-        packing = ensure_packing(p, Path(args.cache) if args.cache else None, threads=args.threads)
-        report, run = at_rest_check(p, packing, threads=args.threads)
-    except ParameterError as err:
-        print(f"at_rest: error: {err}", file=sys.stderr)
-        return 2
-    except LammpsError as err:
-        print(f"at_rest: error: {err}", file=sys.stderr)
-        return 1
-    if run is None:
-        return 0
-    report["packing"] = {"key": packing.key, **packing.summary}
-    if args.out:
-        write_run(args.out, run)
-    print(json.dumps(report, indent=2))
-    ok = report["hydrostatic_ok"] and report["plate_ok"] and report["stuck_ok"]
-    return 0 if ok else 1
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -11,7 +11,8 @@ run keeps its last checkpoint, its final state, which ``stickslip md --from-stat
 a new run from.
 
 LAMMPS restores a restart file's contact history only into the first granular pair style of
-a process (:mod:`orchestrate.packing`), so a run continues (``--resume``) in a fresh process.
+a process (:mod:`stickslip.orchestrate.packing`), so a run continues (``--resume``) in a fresh
+process.
 What LAMMPS does not store is re-created by the shearing deck: the fixes (the rigid plate
 included), and the two offsets of the spring and of x, which the checkpoint carries.
 """
@@ -24,9 +25,10 @@ import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from orchestrate import mpi
-from orchestrate.engine import Engine
-from stickslip.runformat import Run, RunFileError, read_run
+from stickslip.core.runformat import Run, RunFileError, read_run
+from stickslip.orchestrate import mpi
+from stickslip.orchestrate.engine import Engine
+from stickslip.orchestrate.parameters import MDParameters
 
 ATTRIBUTE = "checkpoint_json"
 FIRST_DRIVE_FIX = "drive"
@@ -58,7 +60,8 @@ class Checkpoint:
         ID of the driver's ``fix move``, under which the restart file keeps its origin.
     profile_counts : list
         The profile being accumulated (4 rows of per-bin counts, summed over ranks, see
-        :class:`orchestrate.profiles.ProfileAccumulator`), and ``profile_times`` its samples.
+        :class:`stickslip.orchestrate.profiles.ProfileAccumulator`), and ``profile_times`` its
+        samples.
     """
 
     restart: str
@@ -180,8 +183,10 @@ class SavedRun:
 
     @property
     def parameters(self) -> dict:
-        """The run's :class:`~orchestrate.parameters.MDParameters` fields, as given."""
-        return json.loads(self.run.attrs["md_parameters_json"])
+        """The run's :class:`~stickslip.orchestrate.parameters.MDParameters` fields, as given
+        (a trajectory cadence stored as ``dump_every`` samples comes back as its time)."""
+        stored = json.loads(self.run.attrs["md_parameters_json"])
+        return asdict(MDParameters.from_stored(stored))
 
     @property
     def t(self) -> float:

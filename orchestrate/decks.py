@@ -11,17 +11,19 @@ itself, for standalone use) and ``none`` (no outputs but a final thermo line, fo
 from __future__ import annotations
 
 import hashlib
+from importlib.resources import files
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import jinja2
 
-from orchestrate.parameters import GRAIN_DISC_DENSITY, WALL_DIAMETER, MDParameters
+from stickslip.core.atomic import write_text_atomic
+from stickslip.orchestrate.parameters import GRAIN_DISC_DENSITY, WALL_DIAMETER, MDParameters
 
 if TYPE_CHECKING:
-    from orchestrate.checkpoint import Checkpoint
+    from stickslip.orchestrate.checkpoint import Checkpoint
 
-TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "lmp_inputs"
+TEMPLATES = files("stickslip.lmp_inputs")  # package data (lmp_inputs/ of the repository)
 PREPARE_TEMPLATE = "prepare.lmp.j2"
 SHEAR_TEMPLATE = "shear.lmp.j2"
 OUTPUT_MODES = ("python", "files", "none")
@@ -39,9 +41,15 @@ def _value(value: object) -> str:
     return text.ljust(16)
 
 
+def _template_source(name: str) -> str | None:
+    """A template's text from the package data (None: no such template)."""
+    entry = TEMPLATES / name
+    return entry.read_text() if entry.is_file() else None
+
+
 def _environment() -> jinja2.Environment:
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(TEMPLATE_DIR),
+        loader=jinja2.FunctionLoader(_template_source),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         autoescape=False,
@@ -56,7 +64,7 @@ def template_digest() -> str:
     Comments, line continuations and spacing are left out (the templates put no ``#`` inside
     quotes), so editing those does not invalidate the cached packings.
     """
-    lines = (TEMPLATE_DIR / PREPARE_TEMPLATE).read_text().splitlines()
+    lines = (TEMPLATES / PREPARE_TEMPLATE).read_text().splitlines()
     text = "\n".join(ln.split("#", 1)[0].rstrip() for ln in lines).replace("&\n", " ")
     commands = "\n".join(" ".join(ln.split()) for ln in text.splitlines() if ln.strip())
     return hashlib.sha256(commands.encode()).hexdigest()
@@ -128,14 +136,14 @@ def render_shear(
     outputs : str
         ``"python"``, ``"files"`` or ``"none"`` (see the module docstring).
     trajectory : str
-        Where the atoms are dumped every ``p.dump_every`` contact samples (if not 0).
+        Where the atoms are dumped every ``p.dump_interval`` (if not 0).
     resume : Checkpoint or None
         Continue the run that wrote this checkpoint (``restart_path`` is its restart file):
         the step counter goes on, x and the spring keep their offsets from the run's start,
         the driver keeps its ``fix move`` ID. None: start at t = 0, x = 0, Delta = Delta0.
     drive_fix : str
         ID of the driver's ``fix move`` when not resuming (a state saved by another run
-        needs a new one, :func:`orchestrate.checkpoint.next_drive_fix`).
+        needs a new one, :func:`stickslip.orchestrate.checkpoint.next_drive_fix`).
     """
     if outputs not in OUTPUT_MODES:
         raise ValueError(f"outputs = {outputs!r} is not one of {', '.join(OUTPUT_MODES)}")
@@ -156,7 +164,7 @@ def render_shear(
             series_window=p.n_sample // p.n_series + 1,
             series_name=SERIES_NAME,
             contacts_name=CONTACTS_NAME,
-            dump_steps=p.dump_every * p.n_sample,
+            dump_steps=p.dump_steps,
             resume=None if resume is None else _offsets(resume),
             drive_fix=drive_fix if resume is None else resume.drive_fix,
             dump_name=trajectory,
@@ -185,15 +193,3 @@ def write_decks(p: MDParameters, folder: str | Path, outputs: str = "files") -> 
     ):
         written.append(write_text_atomic(folder / name, text))
     return written
-
-
-def write_text_atomic(path: Path, text: str) -> Path:
-    """Write ``text`` to a temporary name beside ``path``, then rename it into place."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_text(text)
-        tmp.replace(path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path

@@ -3,7 +3,7 @@
 LAMMPS errors come back as :class:`LammpsError`, which carries LAMMPS's own message (and the
 command or deck that caused it). OpenMP threads are switched on with LAMMPS's ``-sf omp -pk
 omp N`` command-line flags; MPI ranks are the processes this one was started among (see
-:mod:`orchestrate.cli`).
+:mod:`stickslip.cli.md`).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrate.lammps_loader import load_lammps
+from stickslip.orchestrate.lammps_loader import load_lammps
 
 
 class LammpsError(RuntimeError):

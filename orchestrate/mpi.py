@@ -3,7 +3,8 @@
 When ``stickslip md --np N`` runs, N Python processes (one per MPI rank) each drive their part
 of the same LAMMPS run. Each rank sees only its own contacts and grains, so the per-bin counts
 of the order parameter and velocity profiles are summed over ranks with ``MPI_Allreduce``.
-The calls go through ``ctypes`` to the ``libmpi.so.12`` that :mod:`orchestrate.lammps_loader`
+The calls go through ``ctypes`` to the ``libmpi.so.12`` that
+:mod:`stickslip.orchestrate.lammps_loader`
 loads for LAMMPS, so mpi4py is not needed. The handles below are MPICH's (``mpi.h`` of the
 ``mpich`` wheel); LAMMPS initialises MPI when its first instance is created, and these
 functions must only be called after that.
@@ -15,7 +16,7 @@ import ctypes
 
 import numpy as np
 
-from orchestrate.lammps_loader import mpi_library
+from stickslip.orchestrate.lammps_loader import mpi_library
 
 # MPICH's handle values, from its mpi.h (stable across MPICH releases)
 MPI_COMM_WORLD = 0x44000000

@@ -2,7 +2,7 @@
 
 A packing (grains poured and settled, the plate laid on them and settled) depends on the
 grains, the box, the plate mass, the contact model, the time step, the seed and the settling
-criteria (:meth:`orchestrate.parameters.MDParameters.packing_key`), on the preparation
+criteria (:meth:`stickslip.orchestrate.parameters.MDParameters.packing_key`), on the preparation
 template's text and on the LAMMPS version; not on V0, kappa, the preload or the run length.
 So runs at other V0 or kappa reuse it and skip the preparation.
 
@@ -17,7 +17,7 @@ keeps the contact history after a counter of granular pair styles created *in th
 (``NEIGH_HISTORY_HH0``, ``..HH1``, ...), and a restart file restores the history only into a
 fix of the same name. A packing written by a fresh ``lmp`` process (HH0) is therefore restored
 by the first granular run of any process, the shearing run that reads it, and by no later one
-(:func:`orchestrate.shear.run_md` checks this and refuses otherwise).
+(:func:`stickslip.orchestrate.shear.run_md` checks this and refuses otherwise).
 
 The key also holds the pair-style variant: LAMMPS restores the contact history from a restart
 file only into the same variant of the pair style that wrote it (``gran/hooke/history`` and
@@ -36,11 +36,11 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from orchestrate.decks import PREPARE_DECK, RESTART_NAME, render_prepare, template_digest
-from orchestrate.engine import LammpsError
-from orchestrate.lammps_loader import LammpsUnavailable, load_lammps
-from orchestrate.parameters import WALL_DIAMETER, MDParameters
-from stickslip.validation import ParameterError
+from stickslip.core.validation import ParameterError
+from stickslip.orchestrate.decks import PREPARE_DECK, RESTART_NAME, render_prepare, template_digest
+from stickslip.orchestrate.engine import LammpsError
+from stickslip.orchestrate.lammps_loader import LammpsUnavailable, load_lammps
+from stickslip.orchestrate.parameters import WALL_DIAMETER, MDParameters
 
 SUMMARY_NAME = "packing.json"
 LOG_NAME = "log.prepare"

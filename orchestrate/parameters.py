@@ -24,9 +24,10 @@ import json
 import math
 from dataclasses import asdict, dataclass
 
-from stickslip.validation import in_range, positive, raise_problems
+from stickslip.core.grains import WALL_DIAMETER
+from stickslip.core.paper import PLATE_MASS, PULLING_SPEED, SPRING_CONSTANT
+from stickslip.core.validation import in_range, positive, raise_problems
 
-WALL_DIAMETER = 2.0  # bottom and plate disks: twice the mean grain diameter (the paper) [d_p]
 GRAIN_DISC_DENSITY = 4.0 / math.pi  # mass per area giving a unit-diameter disk unit mass
 DT_LIMIT_FACTOR = 25.0  # dt above t_c / DT_LIMIT_FACTOR is refused (energy bound, docs/md.md)
 SETTLED_FRACTION = 0.8  # area fraction of a settled layer (measured, docs/md.md)
@@ -111,7 +112,7 @@ class MDParameters:
         Write the atoms (id, type, mass, radius, position, velocity) to a LAMMPS ``dump
         custom`` trajectory every this many contact samples, i.e. every ``dump_every``
         ``sample_interval``, on the steps where the profiles are sampled (read by
-        :mod:`analysis.trajectory`). Default 0: no trajectory.
+        :mod:`stickslip.analysis.trajectory`). Default 0: no trajectory.
     pour_fraction : float
         Area fraction of the cloud of poured grains (preparation).
     ke_tol : float
@@ -123,9 +124,9 @@ class MDParameters:
         (``stickslip md --from-state``) [d_p]; None: set by ``preload``, which must then be 0.
     """
 
-    V0: float = 0.01
-    m: float = 20.0
-    kappa: float = 2.7
+    V0: float = PULLING_SPEED
+    m: float = PLATE_MASS
+    kappa: float = SPRING_CONSTANT
     preload: float = 0.0
     grains: int = 3000
     Lx: float = 100.0
@@ -145,7 +146,7 @@ class MDParameters:
     sample_interval: float = 0.08
     profile_interval: float = 0.4
     bin_width: float = 1.0
-    dump_every: int = 0
+    dump_interval: float = 0.0
     pour_fraction: float = 0.2
     ke_tol: float = 1.0e-6
     settle_chunk: float = 2.0
@@ -190,7 +191,7 @@ class MDParameters:
                 positive("V_tr", self.V_tr),
                 in_range("V_tr_off", self.V_tr_off, 0.0, self.V_tr, low_open=True),
                 in_range("bin_width", self.bin_width, 0.1, 10.0),
-                _integer("dump_every", self.dump_every, 0, 10**9),
+                in_range("dump_interval", self.dump_interval, 0.0, T_END_MAX),
                 in_range("pour_fraction", self.pour_fraction, 0.0, 0.4, low_open=True),
                 positive("ke_tol", self.ke_tol),
                 positive("settle_chunk", self.settle_chunk),
@@ -358,6 +359,14 @@ class MDParameters:
         return max(1, round(self.profile_interval / (self.n_sample * self.time_step)))
 
     @property
+    def dump_steps(self) -> int:
+        """Steps between trajectory frames: ``dump_interval`` in whole contact samples (at
+        least one), 0 for no trajectory."""
+        if self.dump_interval == 0:
+            return 0
+        return self.n_sample * max(1, round(self.dump_interval / (self.n_sample * self.time_step)))
+
+    @property
     def n_steps(self) -> int:
         """Steps of the sheared run: t_end rounded up to whole series intervals."""
         return self.n_series * math.ceil(self.t_end / (self.n_series * self.time_step) - 1e-9)
@@ -411,8 +420,21 @@ class MDParameters:
             n_series=self.n_series,
             n_sample=self.n_sample,
             samples_per_profile=self.samples_per_profile,
+            dump_steps=self.dump_steps,
         )
         return out
+
+    @classmethod
+    def from_stored(cls, fields: dict) -> MDParameters:
+        """The parameters a run file stored (``md_parameters_json``), also from files written
+        before the trajectory's cadence was a time (``dump_every`` contact samples)."""
+        fields = dict(fields)
+        if "dump_every" in fields:
+            samples = fields.pop("dump_every")
+            if samples:
+                base = cls(**{**fields, "dump_interval": 0.0})
+                fields["dump_interval"] = samples * base.n_sample * base.time_step
+        return cls(**fields)
 
 
 def _integer(name: str, value: object, low: int, high: int) -> str | None:

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from orchestrate.snapshot import Snapshot
+from stickslip.core.grains import DepthBins
+from stickslip.orchestrate.snapshot import Snapshot
 
 SLIDING_TOLERANCE = 1e-9
 
@@ -33,31 +34,6 @@ def sliding(fn: np.ndarray, ft: np.ndarray, mu: float) -> np.ndarray:
         Coulomb friction coefficient.
     """
     return np.abs(ft) >= (1.0 - SLIDING_TOLERANCE) * mu * np.abs(fn)
-
-
-class DepthBins:
-    """``n`` bins of height ``width`` below the plate: bin k spans [-(k+1) w, -k w].
-
-    Parameters
-    ----------
-    width : float
-        Bin height. Units: d_p.
-    n : int
-        Number of bins (values deeper than the last bin go into it; above 0 into the first).
-    """
-
-    def __init__(self, width: float, n: int):
-        self.width = width
-        self.n = n
-
-    @property
-    def centres(self) -> np.ndarray:
-        """Depth of each bin's centre (negative). Units: d_p."""
-        return -(np.arange(self.n) + 0.5) * self.width
-
-    def index(self, depth: np.ndarray) -> np.ndarray:
-        """Bin of each depth (depth = height - plate bottom, <= 0 inside the layer)."""
-        return np.clip(np.floor(-depth / self.width).astype(np.int64), 0, self.n - 1)
 
 
 class ProfileAccumulator:

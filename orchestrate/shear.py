@@ -3,9 +3,9 @@
 LAMMPS records the plate's series (t, x, V, sigma, F, Delta, plate height) every
 ``n_series`` steps into a ``fix vector``; after each chunk of ``n_sample`` steps this module
 reads the new rows and one sample of the per-contact forces and grain velocities, bins them by
-depth (:mod:`orchestrate.profiles`) and, every ``samples_per_profile`` samples, stores one
+depth (:mod:`stickslip.orchestrate.profiles`) and, every ``samples_per_profile`` samples, stores one
 profile of rho and v. The series are per unit plate length in the paper's units (see
-:mod:`stickslip.runformat`): sigma is the x force of the grains on the plate over Lx (the
+:mod:`stickslip.core.runformat`): sigma is the x force of the grains on the plate over Lx (the
 plate's total x force minus the spring's), F = K Delta/Lx, Delta = Delta0 + V0 t - x.
 """
 
@@ -22,9 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrate import mpi
-from orchestrate.checkpoint import ATTRIBUTE as CHECKPOINT_ATTRIBUTE
-from orchestrate.checkpoint import (
+from stickslip.core.runformat import Profiles, Run, Series
+from stickslip.orchestrate import mpi
+from stickslip.orchestrate.checkpoint import ATTRIBUTE as CHECKPOINT_ATTRIBUTE
+from stickslip.orchestrate.checkpoint import (
     FIRST_DRIVE_FIX,
     Checkpoint,
     SavedRun,
@@ -32,13 +33,12 @@ from orchestrate.checkpoint import (
     remove_stale,
     write_restart,
 )
-from orchestrate.decks import SHEAR_DECK, TRAJECTORY_NAME, render_shear
-from orchestrate.engine import Engine, LammpsError
-from orchestrate.packing import Packing
-from orchestrate.parameters import MDParameters
-from orchestrate.profiles import DepthBins, ProfileAccumulator
-from orchestrate.snapshot import Snapshot, take_snapshot
-from stickslip.runformat import Profiles, Run, Series
+from stickslip.orchestrate.decks import SHEAR_DECK, TRAJECTORY_NAME, render_shear
+from stickslip.orchestrate.engine import Engine, LammpsError
+from stickslip.orchestrate.packing import Packing
+from stickslip.orchestrate.parameters import MDParameters
+from stickslip.orchestrate.profiles import DepthBins, ProfileAccumulator
+from stickslip.orchestrate.snapshot import Snapshot, take_snapshot
 
 SERIES_COLUMNS = ("t", "x", "V", "sigma", "F", "Delta", "plate_height")
 HISTORY_LOST = 0.5  # restored/written tangential force below this: the history was lost
@@ -196,9 +196,9 @@ def run_md(
     p : MDParameters
         The run.
     packing : Packing or None
-        The prepared packing (:func:`orchestrate.packing.ensure_packing`).
+        The prepared packing (:func:`stickslip.orchestrate.packing.ensure_packing`).
     state, resume : SavedRun or None
-        A run file and its latest checkpoint (:class:`orchestrate.checkpoint.SavedRun`).
+        A run file and its latest checkpoint (:class:`stickslip.orchestrate.checkpoint.SavedRun`).
     threads : int
         OpenMP threads per rank.
     progress : callable or None
@@ -206,7 +206,7 @@ def run_md(
     log : path or None
         LAMMPS log file.
     run_file : Path or None
-        The run file: checkpoints (restart files beside it, :mod:`orchestrate.checkpoint`)
+        The run file: checkpoints (restart files beside it, :mod:`stickslip.orchestrate.checkpoint`)
         are written every ``restart_every`` steps (rounded up to whole contact samples), at
         the end, and when ``stop`` asks. None: no checkpoints.
     on_checkpoint : callable or None
@@ -219,7 +219,7 @@ def run_md(
     on_snapshot : callable or None
         Called on every rank with each snapshot (this rank's share), e.g. for diagnostics.
     trajectory : path
-        The LAMMPS dump that ``p.dump_every`` (if not 0) writes.
+        The LAMMPS dump that ``p.dump_interval`` (if not 0) writes.
     """
     if sum(x is not None for x in (packing, state, resume)) != 1:
         raise ValueError("run_md starts from exactly one of packing, state, resume")
@@ -349,7 +349,8 @@ def _save_state(
     """Write the restart file of ``step`` (on every rank) and describe it.
 
     A setup with no step first (``run 0``) puts the contact history into the atoms for
-    ``write_restart`` (:func:`orchestrate.checkpoint.write_restart`) and sums the contacts'
+    ``write_restart`` (:func:`stickslip.orchestrate.checkpoint.write_restart`) and sums the
+    contacts'
     tangential forces as they are written. The setup recomputes the forces from full-step
     velocities, so the run goes on slightly perturbed, as a resumed run does.
     """

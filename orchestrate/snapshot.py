@@ -11,11 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from orchestrate.engine import Engine
-from orchestrate.parameters import WALL_DIAMETER
-
-GRAIN_TYPE = 1
-DRIVER_TYPE = 4
+from stickslip.core.grains import GRAIN_TYPE, WALL_DIAMETER
+from stickslip.orchestrate.engine import Engine
 
 
 @dataclass(frozen=True)

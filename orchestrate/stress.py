@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from orchestrate.snapshot import DRIVER_TYPE, Snapshot
+from stickslip.core.grains import DRIVER_TYPE
+from stickslip.orchestrate.snapshot import Snapshot
 
 
 def contact_load(snap: Snapshot, cuts: np.ndarray, Lx: float) -> np.ndarray:

@@ -18,14 +18,19 @@ import time
 
 import numpy as np
 
-from analysis.slips import detect_slips, slip_statistics
-from continuum.analytic import slip_duration, slip_duration_as_printed, slip_stress, summary
-from continuum.parameters import ContinuumParameters, Noise
-from continuum.pde import run_pde
-from continuum.reduced import run_reduced
-from continuum.sliding import leading_eigenvalue, stability_threshold, steady_sliding
-from continuum.stepping import StepControl
-from continuum.stuck_state import stuck_threshold
+from stickslip.analysis.slips import detect_slips, slip_statistics
+from stickslip.continuum.analytic import (
+    slip_duration,
+    slip_duration_as_printed,
+    slip_stress,
+    summary,
+)
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.pde import run_pde
+from stickslip.continuum.reduced import run_reduced
+from stickslip.continuum.sliding import leading_eigenvalue, stability_threshold, steady_sliding
+from stickslip.continuum.stepping import StepControl
+from stickslip.continuum.stuck_state import stuck_threshold
 
 P = ContinuumParameters()
 NOISE = Noise.from_per_step(1e-6, 0.01)

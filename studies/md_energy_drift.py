@@ -1,5 +1,5 @@
 """Energy conservation of the MD integration against the time step (the dt bound of
-:mod:`orchestrate.parameters`).
+:mod:`stickslip.orchestrate.parameters`).
 
 An undriven (V0 = 0), undamped (gamma_n = gamma_t = 0), frictionless (mu = 0) packing under
 its plate conserves its mechanical energy
@@ -17,7 +17,7 @@ t_c of the default contacts is 0.05 % longer). Printed per f, relative to E_kin0
 * drift: E(T) - E(0), from a straight-line fit of E(t) over the run (sign kept);
 * spread: the largest |E(t) - E(0)| seen (the worst of the seeds).
 
-The bound of :mod:`orchestrate.parameters` (dt <= t_c/25) is the largest dt of the table
+The bound of :mod:`stickslip.orchestrate.parameters` (dt <= t_c/25) is the largest dt of the table
 whose spread stays within 5 % for every seed.
 
 Friction is off because Coulomb sliding dissipates energy, which would hide the integration
@@ -40,10 +40,10 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrate.decks import render_shear
-from orchestrate.engine import Engine
-from orchestrate.packing import ensure_packing
-from orchestrate.parameters import MDParameters, collision_time
+from stickslip.orchestrate.decks import render_shear
+from stickslip.orchestrate.engine import Engine
+from stickslip.orchestrate.packing import ensure_packing
+from stickslip.orchestrate.parameters import MDParameters, collision_time
 
 GRAIN, PLATE = 1, 3
 

@@ -1,8 +1,8 @@
 """The paper's Figs. 1–4 from the run files in ``DIR/runs`` (see
-:mod:`orchestrate.figure_runs`, which makes them), written as PNG and PDF.
+:mod:`stickslip.campaigns.figure_runs`, which makes them), written as PNG and PDF.
 
 :func:`render_all` draws every figure with the panel functions of
-:mod:`analysis.figures.panels` and returns each file's caption, which states the model and
+:mod:`stickslip.analysis.figures.panels` and returns each file's caption, which states the model and
 resolution behind it.
 """
 
@@ -15,12 +15,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from analysis import load_run  # noqa: E402
-from analysis.figures import panels  # noqa: E402
-from stickslip.sweeptable import read_table  # noqa: E402
-
-KAPPAS = (2.7, 10.0, 20.0)
-NOISES = (1e-8, 1e-7, 1e-6, 1e-5, 1e-4)
+from stickslip.analysis import load_run  # noqa: E402
+from stickslip.analysis.figures import panels  # noqa: E402
+from stickslip.core.paper import FIGURE_KAPPAS, FIGURE_NOISES  # noqa: E402
+from stickslip.core.sweeptable import read_table  # noqa: E402
 
 
 def _md_note(run) -> str:
@@ -45,7 +43,8 @@ def fig1(runs: Path, out: Path) -> str:
     panels.sliding_profiles(ax, sliding)
     ax.set_title(r"$V_0 = 0.2$: stationary sliding (PDE)")
     noise = {
-        k: [(xi, load_run(runs / f"fig1a_k{k:g}_xi{xi:g}.h5")) for xi in NOISES] for k in KAPPAS
+        k: [(xi, load_run(runs / f"fig1a_k{k:g}_xi{xi:g}.h5")) for xi in FIGURE_NOISES]
+        for k in FIGURE_KAPPAS
     }
     panels.period_vs_noise(ax_a, noise)
     ax_a.set_title(r"(a) period vs noise, $V_0 = 0.2$ (PDE)")

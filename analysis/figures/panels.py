@@ -1,6 +1,6 @@
 """One function per panel of the paper's Figs. 1–4, each drawing from run files into an Axes.
 
-Every function takes loaded :class:`stickslip.runformat.Run` objects (or sweep-table rows)
+Every function takes loaded :class:`stickslip.core.runformat.Run` objects (or sweep-table rows)
 and a matplotlib ``Axes``, and labels the axes with the paper's units: lengths in d_p,
 times in sqrt(d_p/g), velocities in sqrt(g d_p), stresses per unit length in m_p g/d_p.
 """
@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from analysis.slips import detect_slips, slip_statistics
-from stickslip.runformat import Run
+from stickslip.analysis.slips import detect_slips, slip_statistics
+from stickslip.core.runformat import Run
 
 T_UNIT = r"$t$ [$\sqrt{d_p/g}$]"
 V_UNIT = r"[$\sqrt{g d_p}$]"

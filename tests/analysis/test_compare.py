@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from analysis.compare import compare_runs, format_table
-from analysis.report import convergence_table, with_events
-from analysis.slips import detect_slips, slip_statistics
-from stickslip.runformat import Run, Series
+from stickslip.analysis.compare import compare_runs, format_table
+from stickslip.analysis.report import convergence_table, with_events
+from stickslip.analysis.slips import detect_slips, slip_statistics
+from stickslip.core.runformat import Run, Series
 
 
 def _pulse_run(period, peak, V0=0.01, cycles=10):

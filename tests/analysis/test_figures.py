@@ -4,13 +4,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from analysis.figures import panels
-from analysis.report import coexistence_window
-from analysis.slips import detect_slips, slip_statistics
-from continuum.parameters import ContinuumParameters, Noise
-from continuum.pde import run_pde
-from continuum.sliding import steady_sliding
-from orchestrate.sweep import SweepSpec, run_sweep
+from stickslip.analysis.figures import panels
+from stickslip.analysis.report import coexistence_window
+from stickslip.analysis.slips import detect_slips, slip_statistics
+from stickslip.campaigns.sweep import SweepSpec, run_sweep
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.pde import run_pde
+from stickslip.continuum.sliding import steady_sliding
 
 P = ContinuumParameters(kappa=10.0)
 

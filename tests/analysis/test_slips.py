@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from analysis.detection import force_drop_intervals, hysteresis_intervals, smooth
-from analysis.slips import detect_slips, slip_statistics
-from stickslip.runformat import Run, Series
-from stickslip.validation import ParameterError
+from stickslip.analysis.detection import force_drop_intervals, hysteresis_intervals, smooth
+from stickslip.analysis.slips import detect_slips, slip_statistics
+from stickslip.core.runformat import Run, Series
+from stickslip.core.validation import ParameterError
 
 M = 20.0
 
@@ -129,7 +129,7 @@ def test_force_drop_and_kinetic_detectors_find_the_same_slips(rng):
 
 
 def test_dilation_and_precursor_lead_time():
-    from stickslip.runformat import Profiles
+    from stickslip.core.runformat import Profiles
 
     t = np.linspace(0, 200, 20001)
     V = _pulses(t, [50.0, 150.0], 8.0)

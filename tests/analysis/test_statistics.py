@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from analysis.statistics import (
+from stickslip.analysis.statistics import (
     CONVERGENCE_BAND,
     ccdf,
     convergence,

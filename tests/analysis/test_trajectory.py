@@ -10,18 +10,18 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from analysis.trajectory import (
+from stickslip.analysis.trajectory import (
     area_fraction,
     disk_area_below,
     layer_profiles,
     open_trajectory,
     run_layer_profiles,
 )
-from orchestrate.parameters import GRAIN_DISC_DENSITY
-from orchestrate.profiles import DepthBins
 from stickslip.cli import main
-from stickslip.runformat import read_run
-from stickslip.validation import ParameterError
+from stickslip.core.grains import DepthBins
+from stickslip.core.runformat import read_run
+from stickslip.core.validation import ParameterError
+from stickslip.orchestrate.parameters import GRAIN_DISC_DENSITY
 
 LX = 10.0
 PLATE_Y = 11.0  # plate disks of radius 1: the plate's bottom surface at y = 10
@@ -112,9 +112,16 @@ def test_a_missing_or_foreign_file_is_refused_by_name(tmp_path):
         open_trajectory(bad, 0.0)
 
 
-def test_dump_every_is_validated_before_any_work(tmp_path, capsys):
-    assert main(["md", "--dump-every", "-1", "--out", str(tmp_path / "r.h5")]) == 2
-    assert "dump_every = -1" in capsys.readouterr().err
+def test_dump_interval_is_validated_before_any_work(tmp_path, capsys):
+    assert main(["md", "--dump-interval", "-1", "--out", str(tmp_path / "r.h5")]) == 2
+    assert "dump_interval = -1" in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())
+
+
+def test_dump_every_in_samples_is_refused_with_a_pointer(tmp_path, capsys):
+    assert main(["md", "--dump-every", "2", "--out", str(tmp_path / "r.h5")]) == 2
+    err = capsys.readouterr().err
+    assert "dump_every = 2" in err and "--dump-interval" in err and len(err.splitlines()) == 1
     assert not list(tmp_path.iterdir())
 
 
@@ -134,7 +141,7 @@ def test_analyze_refuses_a_trajectory_for_a_continuum_run(tmp_path, capsys):
 # stored profile and a frame at every sample
 SMALL_RUN = (
     "--grains 200 --Lx 40 --ke-tol 1e-5 --settle-chunk 1.0 --V0 0.05 --preload 0.5 "
-    "--t-end 1.0 --seed 3 --profile-interval 0.08 --dump-every 1"
+    "--t-end 1.0 --seed 3 --profile-interval 0.08 --dump-interval 0.08"
 ).split()
 
 
@@ -155,7 +162,7 @@ def test_the_trajectory_agrees_with_its_run_file(md_run):
     assert dump.is_file() and run.attrs["trajectory"] == dump.name
     assert not [f for f in md_run.parent.iterdir() if f.name.startswith(".")]
     p = run.parameters
-    assert p["dump_every"] == 1 and p["samples_per_profile"] == 1
+    assert p["dump_steps"] == p["n_sample"] and p["samples_per_profile"] == 1
     prof = run_layer_profiles(run, dump)
     # a frame at t = 0 and after every contact sample (the last, shorter chunk has none)
     n_frames = p["n_steps"] // p["n_sample"] + 1
@@ -217,10 +224,10 @@ def test_analyze_prints_and_saves_the_profiles(md_run, tmp_path, capsys):
 
 
 def test_the_deck_dumps_on_the_sampled_steps_only_when_asked():
-    from orchestrate.decks import render_shear
-    from orchestrate.parameters import MDParameters
+    from stickslip.orchestrate.decks import render_shear
+    from stickslip.orchestrate.parameters import MDParameters
 
-    p = MDParameters(grains=200, Lx=40.0, dump_every=3)
+    p = MDParameters(grains=200, Lx=40.0, dump_interval=0.24)  # three samples of 0.08
     deck = render_shear(p, "packing.restart", outputs="files")
     line = next(ln for ln in deck.splitlines() if ln.startswith("dump            trajectory"))
     assert f"custom {3 * p.n_sample} trajectory.lammpsdump id type mass radius" in line

@@ -7,7 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import solve_banded
 
-from continuum.analytic import (
+from stickslip.continuum.analytic import (
     fluid_root_equal_spacing,
     front_constants,
     front_profile,
@@ -15,9 +15,9 @@ from continuum.analytic import (
     slip_duration_as_printed,
     slip_stress,
 )
-from continuum.order_parameter import DepthGrid, reaction_with_derivatives
-from continuum.parameters import ContinuumParameters
-from continuum.plate import fluidity_integral
+from stickslip.continuum.order_parameter import DepthGrid, reaction_with_derivatives
+from stickslip.continuum.parameters import ContinuumParameters
+from stickslip.continuum.plate import fluidity_integral
 
 P = ContinuumParameters()
 

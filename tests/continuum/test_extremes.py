@@ -31,13 +31,14 @@ import pytest
 from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
-from analysis.slips import slip_statistics
-from continuum.order_parameter import fluid_roots
-from continuum.parameters import NOISE_REFERENCE_DT, ContinuumParameters, Noise
-from continuum.pde import run_pde
-from continuum.plate import SLIP, STICK
-from continuum.reduced import DEFAULT_XI_C, ReducedFrontModel, run_reduced
-from stickslip.validation import ParameterError
+from stickslip.analysis.slips import slip_statistics
+from stickslip.continuum.order_parameter import fluid_roots
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.pde import run_pde
+from stickslip.continuum.plate import SLIP, STICK
+from stickslip.continuum.reduced import DEFAULT_XI_C, ReducedFrontModel, run_reduced
+from stickslip.core.paper import NOISE_STEP
+from stickslip.core.validation import ParameterError
 
 EXAMPLES = int(os.environ.get("STICKSLIP_EXTREMES_EXAMPLES", "0"))
 
@@ -61,7 +62,7 @@ BOX = st.fixed_dictionaries(
 def _scene(box: dict) -> tuple[ContinuumParameters, Noise, float, float]:
     """Parameters, noise, preload deflection and a run length that shows a slip or two."""
     p = ContinuumParameters(V0=box["V0"], kappa=box["kappa"], m=box["m"], eps=box["eps"])
-    noise = Noise.from_per_step(box["xi"], NOISE_REFERENCE_DT)
+    noise = Noise.from_per_step(box["xi"], NOISE_STEP)
     Delta0 = 0.3 * p.m / p.kappa if box["preload"] else 0.0
     # time to load from Delta0 to a surface stress ratio of 0.4, bounded to keep tests short
     t_load = (0.4 * p.m / p.kappa - Delta0) / max(p.V0, 1e-300)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from continuum.order_parameter import (
+from stickslip.continuum.order_parameter import (
     DepthGrid,
     bistability_edge,
     fluid_roots,
@@ -13,8 +13,8 @@ from continuum.order_parameter import (
     reaction_with_derivatives,
     stress_ratio,
 )
-from continuum.parameters import ContinuumParameters
-from stickslip.validation import ParameterError
+from stickslip.continuum.parameters import ContinuumParameters
+from stickslip.core.validation import ParameterError
 
 P = ContinuumParameters()
 

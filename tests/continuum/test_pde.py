@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from analysis.slips import detect_slips, slip_statistics
-from continuum.analytic import slip_duration
-from continuum.order_parameter import fluid_roots
-from continuum.parameters import ContinuumParameters, Noise
-from continuum.pde import run_pde
-from continuum.stepping import StepControl
-from continuum.stuck_state import stuck_threshold
+from stickslip.analysis.slips import detect_slips, slip_statistics
+from stickslip.continuum.analytic import slip_duration
+from stickslip.continuum.order_parameter import fluid_roots
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.pde import run_pde
+from stickslip.continuum.stepping import StepControl
+from stickslip.continuum.stuck_state import stuck_threshold
 
 P = ContinuumParameters()
 NOISE = Noise(rate=1e-4)  # the paper's xi = 1e-6 per step of 0.01

@@ -5,13 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from analysis.slips import detect_slips
-from continuum.analytic import slip_duration
-from continuum.parameters import ContinuumParameters, Noise
-from continuum.reduced import ReducedFrontModel, run_reduced
-from continuum.reduced_steps import _bdf_weights, _extrapolation_weights
-from continuum.stepping import StepControl
-from stickslip.validation import ParameterError
+from stickslip.analysis.slips import detect_slips
+from stickslip.continuum.analytic import slip_duration
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.reduced import ReducedFrontModel, run_reduced
+from stickslip.continuum.reduced_steps import _bdf_weights, _extrapolation_weights
+from stickslip.continuum.stepping import StepControl
+from stickslip.core.validation import ParameterError
 
 P = ContinuumParameters()
 NOISE = Noise(rate=1e-4)

@@ -3,18 +3,18 @@
 import numpy as np
 import pytest
 
-from continuum.order_parameter import DepthGrid, bistability_edge, reaction
-from continuum.parameters import ContinuumParameters, Noise
-from continuum.pde import run_pde
-from continuum.plate import fluidity_integral
-from continuum.sliding import (
+from stickslip.continuum.order_parameter import DepthGrid, bistability_edge, reaction
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.pde import run_pde
+from stickslip.continuum.plate import fluidity_integral
+from stickslip.continuum.sliding import (
     leading_eigenvalue,
     slip_mode_jacobian,
     stability_threshold,
     steady_sliding,
 )
-from continuum.stepping import StepControl
-from continuum.stuck_state import stuck_growth_rate, stuck_threshold
+from stickslip.continuum.stepping import StepControl
+from stickslip.continuum.stuck_state import stuck_growth_rate, stuck_threshold
 
 P = ContinuumParameters()
 

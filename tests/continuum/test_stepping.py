@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from continuum.stepping import LANDED, StepFailure, land_on_switch
+from stickslip.continuum.stepping import LANDED, StepFailure, land_on_switch
 
 
 def _landing(switch, calls):

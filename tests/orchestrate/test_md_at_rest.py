@@ -6,12 +6,7 @@ import sys
 
 import pytest
 
-from orchestrate.lammps_loader import LammpsUnavailable, load_lammps
-
-try:
-    load_lammps()
-except LammpsUnavailable as err:  # pragma: no cover - depends on the installation
-    pytest.skip(f"LAMMPS unavailable: {err}", allow_module_level=True)
+pytestmark = pytest.mark.usefixtures("lammps")  # skipped without LAMMPS, failed in CI
 
 
 @pytest.mark.slow
@@ -21,7 +16,8 @@ def test_at_rest_the_plate_stays_the_stress_is_hydrostatic_and_the_layer_stuck(t
     cmd = [
         sys.executable,
         "-m",
-        "orchestrate.at_rest",
+        "stickslip",
+        "at-rest",
         "--grains",
         "300",
         "--Lx",

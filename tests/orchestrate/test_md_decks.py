@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrate.decks import render_prepare, render_shear, write_decks
-from orchestrate.parameters import MDParameters
+from stickslip.orchestrate.decks import render_prepare, render_shear, write_decks
+from stickslip.orchestrate.parameters import MDParameters
 
 SMALL = {"grains": 120, "Lx": 40.0, "ke_tol": 1e-5, "settle_chunk": 1.0}
 LMP = Path(sys.executable).parent / "lmp"

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from analysis import load_run
-from orchestrate.checkpoint import Checkpoint
+from stickslip.analysis import load_run
+from stickslip.orchestrate.checkpoint import Checkpoint
 
 LONG = {"V0": 0.5, "kappa": 50.0, "t_end": 5.0}  # ~1.5 s to run: it is stopped long before
 
@@ -150,7 +150,7 @@ def test_signals_to_a_two_rank_run_keep_its_file(
 
 INJECT = """
 import sys
-from orchestrate import engine
+from stickslip.orchestrate import engine
 command, chunks = engine.Engine.command, []
 
 def faulty(self, text):

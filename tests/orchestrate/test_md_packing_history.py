@@ -15,10 +15,10 @@ import sys
 
 import pytest
 
-from orchestrate.cli import options_for
-from orchestrate.packing import ensure_packing
-from orchestrate.parameters import MDParameters
-from stickslip.runformat import read_run
+from stickslip.core.runformat import read_run
+from stickslip.orchestrate.launch import options_for
+from stickslip.orchestrate.packing import ensure_packing
+from stickslip.orchestrate.parameters import MDParameters
 
 CREEPING = MDParameters(
     grains=120, Lx=12.0, ke_tol=1e-3, settle_chunk=1.0, seed=6, V0=0.05, t_end=0.02

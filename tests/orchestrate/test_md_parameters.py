@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from orchestrate.parameters import MDParameters, collision_time
-from stickslip.validation import ParameterError
+from stickslip.core.validation import ParameterError
+from stickslip.orchestrate.parameters import MDParameters, collision_time
 
 
 def test_defaults_are_the_papers_and_silberts():

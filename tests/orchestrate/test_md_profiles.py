@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from orchestrate.profiles import DepthBins, ProfileAccumulator, sliding
-from orchestrate.snapshot import atom_indices
+from stickslip.core.grains import DepthBins
+from stickslip.orchestrate.profiles import ProfileAccumulator, sliding
+from stickslip.orchestrate.snapshot import atom_indices
 
 
 def test_a_contact_at_the_coulomb_limit_slides_and_one_below_it_sticks():

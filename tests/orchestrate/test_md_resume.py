@@ -16,9 +16,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from orchestrate.agreement import discrepancy, window_statistics
-from orchestrate.checkpoint import Checkpoint
-from stickslip.runformat import read_run
+from stickslip.analysis.agreement import discrepancy, window_statistics
+from stickslip.core.runformat import read_run
+from stickslip.orchestrate.checkpoint import Checkpoint
 
 SLIDING = {"V0": 1.0, "kappa": 500.0}
 
@@ -120,7 +120,7 @@ def test_the_joined_run_has_the_statistics_of_an_uninterrupted_one(
 @pytest.fixture(scope="module")
 def larger(small, small_cache):
     """300 grains under Lx = 30 (a layer 10 d_p deep), sliding."""
-    from orchestrate.packing import ensure_packing
+    from stickslip.orchestrate.packing import ensure_packing
 
     p = replace(small, grains=300, Lx=30.0, t_end=25.0, **SLIDING)
     ensure_packing(p, small_cache)

@@ -12,34 +12,21 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from orchestrate.cli import MD_OPTIONS
-from orchestrate.engine import Engine, LammpsError
-from orchestrate.lammps_loader import LammpsUnavailable, load_lammps
-from orchestrate.packing import ensure_packing, find_packing
-from orchestrate.parameters import MDParameters
 from stickslip.cli import main
-from stickslip.runformat import read_run
+from stickslip.core.runformat import read_run
+from stickslip.orchestrate.engine import Engine, LammpsError
+from stickslip.orchestrate.launch import options_for
+from stickslip.orchestrate.packing import ensure_packing, find_packing
+from stickslip.orchestrate.parameters import MDParameters
 
-try:
-    load_lammps()
-except LammpsUnavailable as err:  # pragma: no cover - depends on the installation
-    pytest.skip(f"LAMMPS unavailable: {err}", allow_module_level=True)
+pytestmark = pytest.mark.usefixtures("lammps")  # skipped without LAMMPS, failed in CI
 
 SMALL = MDParameters(grains=120, Lx=40.0, ke_tol=1e-5, settle_chunk=1.0, V0=0.05, t_end=0.3)
 
 
-def md_argv(p: MDParameters) -> list[str]:
-    """``stickslip md`` options that give the parameters ``p``."""
-    argv = ["md"]
-    for option, (attr, _, _) in MD_OPTIONS.items():
-        if getattr(p, attr) is not None:
-            argv += [option, repr(getattr(p, attr))]
-    return argv
-
-
 def run_md_process(p: MDParameters, cache, out, *extra: str):
     """Run ``p`` in a fresh process and read its run file."""
-    cmd = [sys.executable, "-m", "stickslip.cli", *md_argv(p), "--cache", str(cache)]
+    cmd = [sys.executable, "-m", "stickslip.cli", "md", *options_for(p), "--cache", str(cache)]
     cmd += ["--out", str(out), "--quiet", *extra]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr

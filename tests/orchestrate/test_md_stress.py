@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from orchestrate.snapshot import Snapshot
-from orchestrate.stress import contact_load, hydrostatic_load
+from stickslip.orchestrate.snapshot import Snapshot
+from stickslip.orchestrate.stress import contact_load, hydrostatic_load
 
 LX = 10.0
 

@@ -5,16 +5,16 @@ import math
 
 import pytest
 
-from orchestrate.parameters import (
+from stickslip.cli import main
+from stickslip.core.runformat import Run, Series, write_run
+from stickslip.core.validation import ParameterError
+from stickslip.orchestrate.parameters import (
     DT_LIMIT_FACTOR,
     MIN_LAYER_DEPTH,
     SETTLED_FRACTION,
     MDParameters,
     collision_time,
 )
-from stickslip.cli import main
-from stickslip.runformat import Run, Series, write_run
-from stickslip.validation import ParameterError
 
 
 @pytest.fixture
@@ -77,7 +77,7 @@ def test_too_few_grains_for_the_box_are_refused_with_the_fewest_that_fit():
 
 def test_the_settled_area_fraction_matches_a_prepared_packing(small, small_cache):
     """The estimate behind the grains check, against the small packing's measured layer."""
-    from orchestrate.packing import find_packing
+    from stickslip.orchestrate.packing import find_packing
 
     measured = find_packing(small, small_cache).layer_depth
     assert small.layer_depth_estimate == pytest.approx(measured, rel=0.1)

@@ -1,0 +1,492 @@
+"""The MD side of the speed-for-accuracy table: for each MD knob that costs time, the error
+it causes in the observables against its cost (the continuum side is
+:mod:`stickslip.campaigns.tradeoff`; the table's columns are :mod:`stickslip.core.tradetable`'s).
+
+Two scenes, both at m = 20, kappa = 10 and a preload of 0.25 (the spring starts at a
+quarter of the plate's weight):
+
+* stick-slip at V0 = 0.1 for :attr:`Study.stick_slip_t_end` time units: period, slip
+  duration, onset stress ratio |sigma|/m, deflection drop and V_m (the mean peak plate
+  velocity of a slip), means over the slips after the first event (the plate's jump when
+  the preloaded spring is let go), with their standard errors;
+* steady sliding at V0 = 1: the stress ratio |sigma|/m averaged over the second half of the
+  run (:func:`stickslip.analysis.slips.slip_statistics`), its standard error from the scatter of two
+  block means (:func:`stickslip.analysis.agreement.window_statistics`), each block one period
+  2 pi sqrt(m/kappa) of the plate's oscillation on the spring.
+
+kappa = 10 rather than the paper's 2.7: a cycle lasts about 14 time units instead of 27
+(pilot runs of 750 grains at V0 = 0.1, docs/md.md), so the same slips cost half the time.
+Slips are counted from V > 0.05 to V < 0.005 (the runs store these as V_tr, V_tr_off): at
+750 grains the plate shows bursts of up to 0.04 shorter than one time unit between slips,
+which the default V_tr = 0.02 counts as slips.
+
+Knobs, each varied alone from the base configuration (750 grains, Lx = 25, kn = 2e5,
+dt = t_c/50, seed 1):
+
+* the time step dt = t_c/dt_factor: 50, 35, 25, and 10, which the parameter check refuses
+  (a step above t_c/25 breaks energy conservation, docs/md.md): it is reported as refused,
+  with the check's message, and makes no row;
+* the contact stiffness kn: 2e5, 5e4, 1e4, each at dt = t_c/50 of its own collision time
+  (softer contacts allow larger steps but change the physics);
+* the grain count: 750, 1500, 3000 at a fixed layer depth (Lx = grains/30, Lx = 100 at 3000);
+* the seed of the packing: 1, 2, 3, 4 (the statistical error).
+
+The reference of each observable is the finest setting of the series (dt_factor 50,
+kn 2e5, 3000 grains) and, for the seeds, their mean; MD means are noisy, so each row keeps
+its own standard error in ``sem`` and nothing is extrapolated. Costs are measured in the
+same study, one MD process at a time: the wall seconds of the sheared run (packing
+preparation excluded; it is done once per packing and cached) per simulated time unit.
+From the run with the most slips, :func:`convergence_with_slips` gives the standard error
+of each stick-slip mean against the number of slips averaged.
+
+Every run goes through ``stickslip md ... --out RUN.h5`` in a process of its own (LAMMPS
+restores granular contact history only for the first run of a process); a run that fails is
+recorded with its error and its setting left out. ``studies/md_tradeoff.py`` runs the study
+and writes ``md_tradeoff.csv``, ``md_pareto_<observable>.png`` and ``md_tradeoff.json`` (the
+refused settings and failed runs, the standard error against the number of slips, the seed
+scatter, packing preparation times, machine load and provenance).
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from stickslip.analysis.agreement import window_statistics
+from stickslip.analysis.slips import slip_statistics
+from stickslip.campaigns.tradeoff import SLIDING_OBSERVABLE, STICK_SLIP_OBSERVABLES, Resolution
+from stickslip.core.runformat import Run, read_run
+from stickslip.core.tradetable import COLUMNS, settings_text
+from stickslip.core.validation import ParameterError
+from stickslip.orchestrate.launch import md_command, options_for
+from stickslip.orchestrate.packing import find_packing
+from stickslip.orchestrate.parameters import MDParameters
+
+DEFAULT_RUNS = Path("runs") / "md_tradeoff"  # of the current folder
+PLATE = {"m": 20.0, "kappa": 10.0, "preload": 0.25, "V_tr": 0.05, "V_tr_off": 0.005}
+STICK_SLIP_V0 = 0.1
+SLIDING_V0 = 1.0
+KNOBS = ("dt_factor", "kn", "grains", "seed")
+SCENES = ("stick-slip", "sliding")
+
+
+@dataclass(frozen=True)
+class Study:
+    """The MD series: each knob's values, varied alone from ``base``.
+
+    ``base`` holds the settings every run shares (``grains``, ``kn``, ``dt_factor``,
+    ``seed`` and any preparation option); ``Lx`` is ``grains / grains_per_length`` [d_p],
+    so every grain count makes a layer of the same depth.
+    """
+
+    base: dict = field(
+        default_factory=lambda: {"grains": 750, "kn": 2.0e5, "dt_factor": 50.0, "seed": 1}
+    )
+    grains_per_length: float = 30.0
+    dt_factor: tuple[float, ...] = (50.0, 35.0, 25.0, 10.0)
+    kn: tuple[float, ...] = (2.0e5, 5.0e4, 1.0e4)
+    grains: tuple[int, ...] = (750, 1500, 3000)
+    seed: tuple[int, ...] = (1, 2, 3, 4)
+    stick_slip_t_end: float = 120.0
+    sliding_t_end: float = 4 * 2 * math.pi * math.sqrt(PLATE["m"] / PLATE["kappa"])
+
+    def settings(self, knob: str, value: float) -> dict:
+        """The resolution settings of the run with ``knob`` at ``value``."""
+        out = {**self.base, knob: value}
+        out["Lx"] = out["grains"] / self.grains_per_length
+        return out
+
+    def series(self) -> list[Resolution]:
+        """Every (knob, value) of the study, the base configuration in each series."""
+        return [
+            Resolution("md", knob, float(value), self.settings(knob, value))
+            for knob in KNOBS
+            for value in getattr(self, knob)
+        ]
+
+
+QUICK = Study(
+    base={
+        "grains": 60,
+        "kn": 2.0e5,
+        "dt_factor": 50.0,
+        "seed": 1,
+        "ke_tol": 1e-5,
+        "settle_chunk": 1.0,
+    },
+    grains_per_length=5.0,
+    dt_factor=(50.0, 10.0),
+    kn=(2.0e5,),
+    grains=(60, 120),
+    seed=(1,),
+    stick_slip_t_end=2.0,
+    sliding_t_end=1.0,
+)
+"""A smoke version (seconds): two grain counts of a shallow layer, one refused dt."""
+
+
+def scene_parameters(study: Study, settings: dict, scene: str) -> MDParameters:
+    """The validated MD parameters of one run (``scene``: "stick-slip" or "sliding")."""
+    if scene == "stick-slip":
+        V0, t_end = STICK_SLIP_V0, study.stick_slip_t_end
+    else:
+        V0, t_end = SLIDING_V0, study.sliding_t_end
+    return MDParameters(**PLATE, **settings, V0=V0, t_end=t_end)
+
+
+def scene_name(scene: str) -> str:
+    """The scene column of the table, e.g. ``stick-slip V0=0.1 kappa=10 preload=0.25``."""
+    V0 = STICK_SLIP_V0 if scene == "stick-slip" else SLIDING_V0
+    return f"{scene} V0={V0:g} kappa={PLATE['kappa']:g} preload={PLATE['preload']:g}"
+
+
+def check_settings(study: Study) -> tuple[list[Resolution], list[dict]]:
+    """The settings the parameter check accepts, and those it refuses, with its message.
+
+    Every run of both scenes is checked before any starts. A refused ``dt_factor`` is also
+    checked as the explicit step ``dt = t_c/dt_factor``, whose message gives the reason.
+    """
+    accepted, refused = [], []
+    for res in study.series():
+        try:
+            for scene in SCENES:
+                scene_parameters(study, res.settings, scene)
+        except ParameterError as err:
+            entry = {"knob": res.knob, "knob_value": res.knob_value, "message": str(err)}
+            if res.knob == "dt_factor":
+                accepted_step = {**res.settings, "dt_factor": study.base["dt_factor"]}
+                base = scene_parameters(study, accepted_step, SCENES[0])
+                try:
+                    replace(base, dt=base.collision_time / res.knob_value)
+                except ParameterError as as_dt:
+                    entry["message_as_dt"] = str(as_dt)
+            refused.append(entry)
+        else:
+            accepted.append(res)
+    return accepted, refused
+
+
+class MDRunFailed(RuntimeError):
+    """A ``stickslip md`` run that ended with an error; ``reason`` is its error message."""
+
+    def __init__(self, command: str, status: int, said: list[str]):
+        errors = [line for line in said if line.startswith("stickslip md:")]
+        self.reason = " ".join(errors or said[-3:])
+        super().__init__(f"stickslip md failed (exit status {status}): {command}\n{self.reason}")
+
+
+def run_file_name(settings: dict, scene: str) -> str:
+    return f"{scene}_" + "_".join(f"{k}{v:g}" for k, v in settings.items()) + ".h5"
+
+
+def _matches(run: Run, p: MDParameters) -> bool:
+    """Whether a stored run is complete and was made with the parameters ``p``."""
+    stored = run.parameters
+    return run.complete and all(
+        stored.get(name) == value for name, value in asdict(p).items() if value is not None
+    )
+
+
+def run_md(
+    p: MDParameters,
+    path: Path,
+    *,
+    cache: Path | None = None,
+    quiet: bool = True,
+    reuse: bool = False,
+) -> tuple[Run, bool]:
+    """Run ``stickslip md`` for ``p`` into ``path`` in a process of its own (one rank).
+
+    Returns the run and whether its packing was prepared now (else it came from the cache);
+    raises :class:`MDRunFailed` if the run fails. With ``reuse`` a complete run
+    file already at ``path`` with the same parameters is read instead (its cost is the one
+    measured when it ran). The run's checkpoints (restart files beside it) are removed once
+    it is complete.
+    """
+    if reuse and path.exists():
+        run = read_run(path)
+        if _matches(run, p):
+            return run, 0.0
+    cached = find_packing(p, cache) is not None
+    command = md_command(*options_for(p), "--np", "1", "--out", str(path))
+    command += ["--cache", str(cache)] if cache is not None else []
+    command += ["--quiet"] if quiet else []
+    with subprocess.Popen(command, stderr=subprocess.PIPE, text=True) as proc:
+        said = []
+        for line in proc.stderr:
+            said.append(line.rstrip("\n"))
+            if not quiet:
+                print(line, end="", file=sys.stderr, flush=True)
+    if proc.returncode != 0:
+        raise MDRunFailed(" ".join(command), proc.returncode, said)
+    for restart in path.parent.glob(f"{path.name}.*.restart"):
+        restart.unlink()
+    return read_run(path), not cached
+
+
+def _preparation_time(p: MDParameters, cache: Path | None) -> float:
+    """The wall seconds the packing of ``p`` took to prepare (nan if it is not cached)."""
+    packing = find_packing(p, cache)
+    return math.nan if packing is None else float(packing.summary["wall_time_s"])
+
+
+def sliding_answer(run: Run) -> tuple[float, float, str]:
+    """(|sigma|/m over the second half, its block standard error, regime) of a sliding run.
+
+    The standard error comes from the means of two blocks of the second half, each (at the
+    study's t_end) one period of the plate's oscillation on the spring.
+    """
+    stats = slip_statistics(run)
+    m = float(run.parameters["m"])
+    t_half = 0.5 * (run.series.t[0] + run.series.t[-1])
+    sem = window_statistics(run, "sigma", t_half, blocks=2).mean.sem / m
+    return float(stats["stress_ratio_mean"]), float(sem), stats["regime"]
+
+
+def measure(run: Run, scene: str) -> dict:
+    """The answers of one run: ``observables`` ({name: value, sem, n, wall_s, t_span}),
+    ``regime``, and for stick-slip the slip ``statistics``."""
+    t_span = float(run.parameters["t_end"])
+    cost = {"wall_s": float(run.wall_time_s), "t_span": t_span}
+    if scene == "sliding":
+        value, sem, regime = sliding_answer(run)
+        answer = {"value": value, "sem": sem, "n": 0, **cost}
+        return {"observables": {SLIDING_OBSERVABLE: answer}, "regime": regime}
+    stats = slip_statistics(run)
+    observables = {}
+    for name, key in STICK_SLIP_OBSERVABLES.items():
+        stem = key.removesuffix("_mean")
+        observables[name] = {
+            "value": float(stats[key]),
+            "sem": float(stats[f"{stem}_sem"]),
+            "n": int(stats[f"{stem}_n"]),
+            **cost,
+        }
+    return {"observables": observables, "regime": stats["regime"], "statistics": stats}
+
+
+def table_row(scene: str, res: Resolution, observable: str, answer: dict, reference) -> dict:
+    """One row of the trade table; ``answer`` holds value, sem, wall_s, t_span and
+    ``reference`` is (value, how it was made)."""
+    value, (ref_value, source) = answer["value"], reference
+    error = abs(value - ref_value) / abs(ref_value) if ref_value else math.nan
+    cells = (
+        scene,
+        res.model,
+        res.knob,
+        res.knob_value,
+        settings_text(res.settings),
+        observable,
+        value,
+        ref_value,
+        error,
+        answer["sem"],
+        source,
+        answer["wall_s"],
+        answer["t_span"],
+        answer["wall_s"] / answer["t_span"],
+    )
+    return dict(zip(COLUMNS, cells, strict=True))
+
+
+def series_rows(scene: str, resolutions: list[Resolution], answers: dict) -> list[dict]:
+    """The rows of one scene: every resolution's answer against its series' reference.
+
+    ``answers[(knob, knob_value)][observable]`` holds value, sem, wall_s, t_span. The
+    reference is the finest setting of the series (the largest dt_factor, kn or grain
+    count) or, for the seeds, their mean.
+    """
+    rows = []
+    for knob in dict.fromkeys(r.knob for r in resolutions):
+        mine = [r for r in resolutions if r.knob == knob]
+        for observable in answers[(knob, mine[0].knob_value)]:
+            found = [answers[(knob, r.knob_value)][observable] for r in mine]
+            if knob == "seed":
+                values = [a["value"] for a in found]
+                seeds = ", ".join(f"{r.knob_value:g}" for r in mine)
+                reference = (float(np.mean(values)), f"md mean of seeds {seeds}")
+            else:
+                finest = max(range(len(mine)), key=lambda i: mine[i].knob_value)
+                reference = (
+                    found[finest]["value"],
+                    f"md {knob}={mine[finest].knob_value:g}, the finest of the series (its "
+                    f"sem {found[finest]['sem']:.3g}; not extrapolated: the means are noisy)",
+                )
+            rows += [
+                table_row(scene, r, observable, a, reference)
+                for r, a in zip(mine, found, strict=True)
+            ]
+    return rows
+
+
+def convergence_with_slips(statistics: dict) -> dict:
+    """How the standard error of each stick-slip mean falls with the number n of slips
+    averaged: the running standard error of the first n slips
+    (:func:`stickslip.analysis.statistics.running_summary`, as the run's convergence record holds
+    it) relative to the final mean, the exponent a of a fit sem ~ n^a (-1/2 for
+    independent slips), and the slips a relative sem of 5 % would need at the final
+    standard deviation, (std/(0.05 |mean|))^2."""
+    out = {}
+    for name, key in STICK_SLIP_OBSERVABLES.items():
+        record = statistics["convergence"]["statistics"][key.removesuffix("_mean")]
+        n, sem = np.array(record["k"], dtype=float), np.array(record["running_sem"])
+        mean = abs(record["mean"])
+        keep = np.isfinite(sem) & (sem > 0)
+        fit = np.polyfit(np.log(n[keep]), np.log(sem[keep]), 1)[0] if keep.sum() >= 3 else None
+        std = record["sem"] * math.sqrt(record["n"]) if record["n"] > 1 else math.nan
+        out[name] = {
+            "n": [int(k) for k in n],
+            "relative_sem": [float(s / mean) for s in sem],
+            "exponent": math.nan if fit is None else float(fit),
+            "relative_std": std / mean,
+            "slips_for_5_percent": (std / (0.05 * mean)) ** 2,
+            "verdict": record["verdict"],
+        }
+    return out
+
+
+def seed_scatter(rows: list[dict]) -> dict:
+    """Per observable: the standard deviation of the seeds' means next to their mean sem
+    (where the sem is an honest error bar the two agree, within the noise of few seeds)."""
+    out = {}
+    for observable in dict.fromkeys(r["observable"] for r in rows):
+        mine = [r for r in rows if r["knob"] == "seed" and r["observable"] == observable]
+        if len(mine) > 1:
+            values = [r["value"] for r in mine]
+            out[observable] = {
+                "mean": float(np.mean(values)),
+                "std_of_seed_means": float(np.std(values, ddof=1)),
+                "mean_sem": float(np.mean([r["sem"] for r in mine])),
+            }
+    return out
+
+
+def md_tradeoff(
+    study: Study = Study(),
+    runs: Path = DEFAULT_RUNS,
+    *,
+    cache: Path | None = None,
+    reuse: bool = False,
+    quiet: bool = True,
+    announce: Callable[[str], None] = lambda text: None,
+) -> tuple[list[dict], dict]:
+    """Run the study: (the rows of the trade table, the study's record).
+
+    The record holds the refused settings with the parameter check's messages, the runs
+    that failed (their setting is left out of the rows, each series measured against its
+    finest setting that ran) with their error, every run (settings, wall seconds, the wall
+    seconds its packing took to prepare and whether that happened now, regime, slips), the
+    standard error against the number of slips from the stick-slip run with the most
+    slips, and the seed scatter.
+    """
+    accepted, refused = check_settings(study)
+    for entry in refused:
+        announce(f"refused: {entry['knob']} = {entry['knob_value']:g}: {entry['message']}")
+    runs.mkdir(parents=True, exist_ok=True)
+    distinct = list({settings_text(r.settings): r.settings for r in accepted}.items())
+    measured: dict[tuple[str, str], dict] = {}
+    record_runs = []
+    failed = []
+    for i, (text, settings) in enumerate(distinct, 1):
+        for scene in SCENES:
+            p = scene_parameters(study, settings, scene)
+            announce(f"[{i}/{len(distinct)}] {scene} {text}, t_end {p.t_end:.3g}")
+            path = runs / run_file_name(settings, scene)
+            try:
+                run, prepared = run_md(p, path, cache=cache, quiet=quiet, reuse=reuse)
+            except MDRunFailed as err:
+                failed.append({"scene": scene, "settings": text, "message": err.reason})
+                announce(f"    failed, left out: {err.reason}")
+                break
+            found = {**measure(run, scene), "settings": text}
+            measured[(text, scene)] = found
+            entry = {
+                "scene": scene,
+                "settings": text,
+                "file": str(path),
+                "wall_s": run.wall_time_s,
+                "t_end": p.t_end,
+                "cost": run.wall_time_s / p.t_end,
+                "packing_s": _preparation_time(p, cache),
+                "packing_prepared_now": prepared,
+                "regime": found["regime"],
+            }
+            if scene == "stick-slip":
+                entry["slips"] = int(found["statistics"]["n_slips"])
+            record_runs.append(entry)
+            announce(
+                f"    {run.wall_time_s:.1f} s, {entry['cost']:.3f} s per time unit"
+                + (f", packing prepared in {entry['packing_s']:.0f} s" if prepared else "")
+                + f"; {found['regime']}"
+                + (f", {entry['slips']} slips" if "slips" in entry else "")
+            )
+    ran = [r for r in accepted if (settings_text(r.settings), SCENES[-1]) in measured]
+    if not ran:
+        raise RuntimeError(f"every MD run of the study failed: {failed}")
+    rows = []
+    for scene in SCENES:
+        answers = {
+            (r.knob, r.knob_value): measured[(settings_text(r.settings), scene)]["observables"]
+            for r in ran
+        }
+        rows += series_rows(scene_name(scene), ran, answers)
+    stick_slip = [found for (_, scene), found in measured.items() if scene == SCENES[0]]
+    most = max(stick_slip, key=lambda found: found["statistics"]["n_slips"])
+    record = {
+        "refused": refused,
+        "failed": failed,
+        "runs": record_runs,
+        "convergence_run": most["settings"],
+        "convergence": convergence_with_slips(most["statistics"]),
+        "seed_scatter": seed_scatter(rows),
+    }
+    return rows, record
+
+
+def key_rows(rows: list[dict]) -> str:
+    """The table as text: per scene and observable, each series' value +- sem, its error
+    (with the sem relative to the reference next to it), the difference from the reference
+    in combined standard errors, z = |value - reference| / (sem^2 + sem_ref^2)^(1/2) (not
+    for the seeds, whose reference is their mean), and the cost."""
+    lines = []
+    for scene, observable in dict.fromkeys((r["scene"], r["observable"]) for r in rows):
+        mine = [r for r in rows if r["scene"] == scene and r["observable"] == observable]
+        lines.append(f"\n{observable} ({scene}):")
+        for r in mine:
+            rel_sem = r["sem"] / abs(r["reference"]) if r["reference"] else math.nan
+            text = (
+                f"  {r['knob']:<9} {r['knob_value']:<8g} {r['value']:9.4g} +- {r['sem']:<9.3g}"
+                f" error {100 * r['rel_error']:5.1f} % (sem {100 * rel_sem:4.1f} %)"
+            )
+            if r["knob"] != "seed":
+                series = [s for s in mine if s["knob"] == r["knob"]]
+                finest = max(series, key=lambda s: s["knob_value"])
+                z = abs(r["value"] - r["reference"]) / math.hypot(r["sem"], finest["sem"])
+                text += f" z {z:3.1f}" if r is not finest else "      "
+            else:
+                text += "      "
+            lines.append(text + f"  cost {r['cost']:.3f} s per time unit")
+    return "\n".join(lines)
+
+
+def convergence_text(record: dict) -> str:
+    """The standard error against the number of slips, one line per observable."""
+    lines = [f"\nstandard error against slips averaged ({record['convergence_run']}):"]
+    for name, c in record["convergence"].items():
+        if len(c["n"]) < 2:
+            lines.append(f"  {name}: too few slips for a trend of the standard error")
+            continue
+        steps = ", ".join(
+            f"{100 * s:.0f} % at n = {n}" for n, s in zip(c["n"], c["relative_sem"], strict=True)
+        )
+        lines.append(
+            f"  {name}: sem/mean {steps}; fitted sem ~ n^{c['exponent']:.2f}; "
+            f"5 % needs ~{c['slips_for_5_percent']:.0f} slips"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,306 @@
+"""Scenes: a question, its physics and the tolerance accepted, answered by the cheapest model
+and resolution whose measured error (the trade table, :mod:`stickslip.campaigns.tradeoff`) meets it.
+
+A scene file (TOML)::
+
+    question = "period"        # an observable of the trade table, or an MD-only question
+    tolerance = 0.02           # relative error accepted
+    [parameters]               # continuum physics (ContinuumParameters), default the paper's
+    V0 = 0.01
+    kappa = 2.7
+    [run]                      # optional
+    t_end = 500.0              # simulated time (default:
+    stickslip.campaigns.tradeoff.stick_slip_t_end)
+    [md]                       # optional: options of ``stickslip md`` for MD questions
+    grains = 500
+
+The choice: the table's rows for the question at the table scene nearest to the scene's
+(V0, kappa), in log distance; outside the table's range (no scene within a factor 2), each
+resolution's worst error and highest cost over the scenes it was measured at, as said in
+the reason. A row's error bound is ``SAFETY`` times its measured error, and for the PDE at
+least ``SAFETY`` times the spread over noise seeds (no resolution beats it). The cheapest
+row whose bound meets the tolerance wins; its bound is reported with the answer.
+Questions about grains (``MD_QUESTIONS``: dilation, the distribution of drop sizes)
+go to MD, which reports its standard error over the slips instead.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import tomllib
+from dataclasses import dataclass, field
+from importlib.resources import as_file
+from pathlib import Path
+
+from stickslip.campaigns import registry
+from stickslip.campaigns.tradeoff import (
+    NOISE,
+    SLIDING_OBSERVABLE,
+    STICK_SLIP_OBSERVABLES,
+    Resolution,
+    run_stick_slip,
+    sliding_stress,
+    stick_slip_t_end,
+)
+from stickslip.continuum.parameters import ContinuumParameters
+from stickslip.core.resources import scene_file, shipped_table
+from stickslip.core.tradetable import parse_settings, read_table
+from stickslip.core.validation import ParameterError, in_range, one_of, positive, raise_problems
+from stickslip.orchestrate.parameters import MDParameters
+
+SAFETY = 2.0
+NEAR = math.log(2.0)  # a table scene within a factor 2 in V0 and kappa counts as near
+MD_QUESTIONS = {
+    "dilation": "dilation_mean",
+    "drop_size_distribution": "deflection_drop",
+}
+QUESTIONS = (*STICK_SLIP_OBSERVABLES, SLIDING_OBSERVABLE, *MD_QUESTIONS)
+
+
+def needs(question: str) -> str:
+    """What a model must answer (:mod:`stickslip.campaigns.registry`) for ``question``."""
+    if question in MD_QUESTIONS:
+        return registry.GRAINS
+    return registry.SLIDING if question == SLIDING_OBSERVABLE else registry.STICK_SLIP
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A question (see the module doc); ``parameters`` are ContinuumParameters fields."""
+
+    question: str
+    tolerance: float
+    parameters: dict = field(default_factory=dict)
+    t_end: float | None = None
+    md: dict = field(default_factory=dict)
+    name: str = ""
+
+    def physics(self) -> ContinuumParameters:
+        return ContinuumParameters(**self.parameters)
+
+    def run_length(self) -> float:
+        """``t_end``, or :func:`stickslip.campaigns.tradeoff.stick_slip_t_end` of the physics."""
+        return self.t_end if self.t_end is not None else stick_slip_t_end(self.physics())
+
+
+def read_scene(name: str | Path) -> Scene:
+    """A scene file (a path, or the name of a shipped scene such as ``fig2_period``), checked
+    before any work (one message per problem)."""
+    path = scene_file(str(name))
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise ParameterError([f"scene = {str(path)!r}: cannot be read as TOML ({err})"]) from None
+    known = {"question", "tolerance", "parameters", "run", "md", "description"}
+    problems = [
+        f"scene key {k!r} is unknown (valid: {', '.join(sorted(known))})"
+        for k in data
+        if k not in known
+    ]
+    question = data.get("question")
+    tolerance = data.get("tolerance")
+    problems.append(one_of("question", question, QUESTIONS))
+    if not isinstance(tolerance, int | float):
+        problems.append(f"tolerance = {tolerance!r} must be a number (relative error)")
+    else:
+        problems.append(in_range("tolerance", float(tolerance), 0.0, 10.0, low_open=True))
+    parameters = data.get("parameters", {})
+    fields = set(ContinuumParameters.__dataclass_fields__)
+    problems += [
+        f"parameter {k!r} is unknown (valid: {', '.join(sorted(fields))})"
+        for k in parameters
+        if k not in fields
+    ]
+    t_end = data.get("run", {}).get("t_end")
+    if t_end is not None:
+        problems.append(positive("t_end", t_end))
+    raise_problems(problems)
+    scene = Scene(
+        question=question,
+        tolerance=float(tolerance),
+        parameters={k: float(v) for k, v in parameters.items()},
+        t_end=None if t_end is None else float(t_end),
+        md=dict(data.get("md", {})),
+        name=path.name.removesuffix(".toml"),
+    )
+    scene.physics()  # the physics' own ranges
+    return scene
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The model and resolution picked for a scene, and why."""
+
+    model: str
+    settings: dict
+    table_error: float
+    bound: float
+    cost: float
+    reason: str
+
+
+def _scene_point(scene_text: str) -> tuple[float, float]:
+    values = dict(pair.split("=") for pair in scene_text.split()[1:])
+    return float(values["V0"]), float(values["kappa"])
+
+
+def _seed_spread(rows: list[dict]) -> float:
+    """The largest |value(seed k) - value(seed 0)| / |reference| among the rows: the scatter
+    the noise alone causes at one resolution."""
+    values = {(r["scene"], r["settings"]): r["value"] for r in rows if r["knob"] != "seed"}
+    spread = 0.0
+    for r in rows:
+        if r["knob"] == "seed":
+            base = " ".join(p for p in r["settings"].split() if not p.startswith("seed="))
+            if (r["scene"], base) in values:
+                spread = max(
+                    spread, abs(r["value"] - values[r["scene"], base]) / abs(r["reference"])
+                )
+    return spread
+
+
+def choose(scene: Scene, rows: list[dict], model: str | None = None) -> Choice:
+    """The cheapest model and resolution whose error bound meets the scene's tolerance.
+
+    ``model`` restricts the choice to one registered model; one that the trade table does
+    not hold runs at its default settings, its error unmeasured (the reason says so).
+    """
+    able = registry.names(needs(scene.question))
+    if model is not None and model not in able:
+        raise ParameterError(
+            [f"model = {model!r} does not answer {scene.question} (valid: {', '.join(able)})"]
+        )
+    if scene.question in MD_QUESTIONS:
+        return Choice(
+            "md",
+            dict(scene.md),
+            math.nan,
+            math.nan,
+            math.nan,
+            f"{scene.question} is a property of the grains: the continuum models "
+            "have none, so MD answers it (error: the standard error over its slips)",
+        )
+    mine = [r for r in rows if r["observable"] == scene.question]
+    if model is not None and not any(r["model"] == model for r in mine):
+        return Choice(
+            model,
+            {},
+            math.nan,
+            math.nan,
+            math.nan,
+            f"model {model!r} as asked; the trade table does not hold it, so it runs at its "
+            "default settings and its error is not measured",
+        )
+    if not mine:
+        raise ParameterError([f"question = {scene.question!r}: no rows in the trade table"])
+    p = scene.physics()
+    points = {r["scene"]: _scene_point(r["scene"]) for r in mine}
+
+    def distance(point):
+        return math.hypot(math.log(point[0] / p.V0), math.log(point[1] / p.kappa))
+
+    nearest = min(points, key=lambda s: distance(points[s]))
+    if distance(points[nearest]) <= NEAR:
+        where = f"table scene {nearest!r}"
+        errors = {(r["model"], r["settings"]): r for r in mine if r["scene"] == nearest}
+        in_scene = [r for r in mine if r["scene"] == nearest]
+    else:
+        where = "worst over the table's scenes (none within a factor 2 of V0, kappa)"
+        everywhere = set.intersection(
+            *({(r["model"], r["settings"]) for r in mine if r["scene"] == s} for s in points)
+        )
+        errors = {}
+        for key in everywhere:  # each resolution's worst error and its highest cost
+            found = [r for r in mine if (r["model"], r["settings"]) == key]
+            worst = max(found, key=lambda r: r["rel_error"])
+            errors[key] = {**worst, "cost": max(r["cost"] for r in found)}
+        in_scene = mine
+    floor = _seed_spread(in_scene)
+    candidates = []
+    for (name, settings), r in errors.items():
+        if r["knob"] == "seed" or (model is not None and name != model):
+            continue
+        error = max(r["rel_error"], floor) if name == "pde" else r["rel_error"]
+        candidates.append((r["cost"], SAFETY * error, r, name, settings))
+    feasible = [c for c in candidates if c[1] <= scene.tolerance]
+    if not feasible:
+        best = min(candidates, key=lambda c: c[1]) if candidates else None
+        detail = (
+            f"the best is {best[3]} {best[4]} with a bound of {best[1]:.2g}" if best else "none"
+        )
+        raise ParameterError(
+            [
+                f"tolerance = {scene.tolerance:g}: no {model or 'model'} in the trade table meets "
+                f"it ({where}; {detail})"
+            ]
+        )
+    cost, bound, r, name, settings = min(feasible, key=lambda c: (c[0], c[1]))
+    reason = (
+        f"cheapest whose error bound ({SAFETY:g} x the measured {r['rel_error']:.2g}"
+        + (
+            f", at least {SAFETY:g} x the seed spread {floor:.2g}"
+            if name == "pde" and floor
+            else ""
+        )
+        + f") meets the tolerance {scene.tolerance:g}; {where}; "
+        f"{len(feasible)} of {len(candidates)} candidates meet it"
+    )
+    return Choice(name, parse_settings(settings), r["rel_error"], bound, cost, reason)
+
+
+def answer(scene: Scene, choice: Choice, *, md_out: Path | None = None) -> dict:
+    """Run the chosen model; the answer, its error bound and the cost."""
+    p = scene.physics()
+    res = Resolution(choice.model, "", 0.0, choice.settings)
+    if registry.get(choice.model).separate_process:
+        return _md_answer(scene, md_out)
+    if scene.question == SLIDING_OBSERVABLE:
+        value, wall, _ = sliding_stress(res, p, scene.run_length())
+    else:
+        answers, wall = run_stick_slip(res, p, NOISE, scene.run_length())
+        value = answers[scene.question]
+    if not math.isfinite(value):
+        raise RuntimeError(
+            f"{scene.question}: the run gave no value (t_end = {scene.run_length():g} too short "
+            "for the first slip and two more? set [run] t_end)"
+        )
+    error = choice.bound * abs(value) if math.isfinite(choice.bound) else math.nan
+    return {"value": value, "error": error, "wall_s": wall}
+
+
+def _md_answer(scene: Scene, out: Path | None) -> dict:
+    """MD in its own process (LAMMPS keeps the contact history of one run per process)."""
+    from stickslip.analysis.slips import detect_slips, slip_statistics
+    from stickslip.analysis.statistics import ccdf
+
+    p = scene.physics()
+    md = registry.get("md")
+    with tempfile.TemporaryDirectory(prefix="stickslip-scene-") as tmp:
+        path = Path(out) if out is not None else Path(tmp) / "md.h5"
+        t_end = scene.t_end if scene.t_end is not None else MDParameters().t_end
+        run = md.run(p, NOISE, md.settings(scene.md), t_end=t_end, out=path)
+        stats = slip_statistics(run)
+        if scene.question == "dilation":
+            value, sem = stats["dilation_mean"], stats["dilation_sem"]
+            return {"value": value, "error": sem, "wall_s": run.wall_time_s}
+        drops = [e.deflection_max - e.deflection_min for e in detect_slips(run)[1:] if e.complete]
+        sizes, fraction = ccdf(drops)
+        return {
+            "value": {"drop": list(map(float, sizes)), "ccdf": list(map(float, fraction))},
+            "error": stats["deflection_drop_sem"],
+            "wall_s": run.wall_time_s,
+        }
+
+
+def load_table(path: str | Path | None = None) -> list[dict]:
+    """The trade table (default: the one shipped with the package, made from the
+    repository's ``data/tradeoff``)."""
+    if path is None:
+        with as_file(shipped_table()) as shipped:
+            return read_table(shipped)
+    if not Path(path).exists():
+        raise ParameterError(
+            [f"table = {str(path)!r} does not exist (make it with stickslip tradeoff)"]
+        )
+    return read_table(path)

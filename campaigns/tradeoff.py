@@ -1,0 +1,269 @@
+"""What each knob that costs time buys: the error of the observables users ask for against
+the cost, for the continuum models (the MD rows come from ``studies/md_tradeoff.py``).
+
+Two scenes at the paper's parameters (m = 20, kappa = 2.7, noise rate 1e-4):
+
+* stick-slip at V0 = 0.01, run for :func:`stick_slip_t_end` (the first slip and two more;
+  the statistics leave the first out): period, slip duration, onset stress ratio |sigma|/m,
+  deflection drop and V_m (the mean peak plate velocity of a slip);
+* steady sliding at V0 = 0.5: the stress ratio |sigma|/m.
+
+Knobs: for the PDE the grid dy (at the finest time control, rtol 1e-6), the adaptive
+tolerance rtol (at dy = 0.1), fixed time steps dt (at dy = 0.1, the noise as a rate, so
+the physics is the same at every dt), two cheap combinations, and the noise's seed (the
+spread over seeds is the floor below which no resolution helps); the reduced model's rtol
+(its error is measured against the PDE's reference: the model's error, not its
+integrator's); for sliding the direct solver's dy
+(:func:`stickslip.continuum.sliding.steady_sliding`),
+the reduced model's closed form and a PDE run to steady state.
+
+The reference of each observable is the Richardson extrapolation dy -> 0 (second order) of
+the two finest grids; the time error left at rtol 1e-6 is the difference to rtol 1e-5,
+stated in ``reference_from``. Costs, measured in the same run: wall seconds per simulated
+time unit for the stick-slip answers, wall seconds to the answer for steady sliding (a
+state: a direct solve, or a run to steady state).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from stickslip.analysis.slips import slip_statistics
+from stickslip.campaigns import registry
+from stickslip.continuum.order_parameter import DEFAULT_DY
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.core.paper import NOISE_RATE
+from stickslip.core.tradetable import settings_text
+
+STICK_SLIP = ContinuumParameters()
+SLIDING = ContinuumParameters(V0=0.5)
+NOISE = Noise(rate=NOISE_RATE)
+SLIDING_T_END = 150.0
+STICK_SLIP_OBSERVABLES = {
+    "period": "period_mean",
+    "slip_duration": "slip_duration_mean",
+    "onset_stress_ratio": "onset_stress_ratio_mean",
+    "deflection_drop": "deflection_drop_mean",
+    "V_m": "v_max_mean",
+}
+SLIDING_OBSERVABLE = "sliding_stress_ratio"
+FINE_RTOL = 1e-6
+
+
+def stick_slip_t_end(p: ContinuumParameters) -> float:
+    """A run long enough for the first slip and two more (the statistics leave the first
+    out): 1.1 (t_1 + 2 T) with the first onset t_1 = 0.37 m/(kappa V0) (the spring loaded
+    to |sigma|/m = 0.37 from rest) and the period T = 0.14 m/(kappa V0) + 1.2 pi
+    sqrt(m/kappa) (reloading a drop of 0.14 m/kappa, plus the slip): 552 at the paper's
+    parameters and V0 = 0.01."""
+    load = p.m / (p.kappa * p.V0)
+    period = 0.14 * load + 1.2 * math.pi * math.sqrt(p.m / p.kappa)
+    return 1.1 * (0.37 * load + 2.0 * period)
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """One run's model and resolution; ``settings`` are the run's keyword values."""
+
+    model: str
+    knob: str
+    knob_value: float
+    settings: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Study:
+    """The series of resolutions of the stick-slip and sliding scenes."""
+
+    pde_dy: tuple[float, ...] = (0.4, 0.2, 0.1, 0.05)
+    pde_rtol: tuple[float, ...] = (1e-3, 1e-4, 1e-5)
+    pde_dt: tuple[float, ...] = (0.04, 0.02, 0.01, 0.005)
+    pde_cheap: tuple[tuple[float, float], ...] = ((0.4, 1e-3), (0.2, 1e-4))
+    reduced_rtol: tuple[float, ...] = (1e-2, 1e-3, 1e-4)
+    # further BDF orders of the reduced model (its default is 3), at rtol 1e-4
+    reduced_orders: tuple[int, ...] = (2,)
+    pde_seeds: tuple[int, ...] = (1, 2, 3)
+    # (V0, kappa) of further stick-slip scenes with the models' errors at their defaults
+    other_scenes: tuple[tuple[float, float], ...] = ((0.003, 2.7), (0.03, 2.7), (0.01, 10.0))
+    sliding_dy: tuple[float, ...] = (0.4, 0.2, 0.1, 0.05, 0.025)
+    sliding_t_end: float = SLIDING_T_END
+
+    def stick_slip_runs(self) -> list[Resolution]:
+        runs = [Resolution("pde", "dy", dy, {"dy": dy, "rtol": FINE_RTOL}) for dy in self.pde_dy]
+        runs += [
+            Resolution("pde", "rtol", rtol, {"dy": DEFAULT_DY, "rtol": rtol})
+            for rtol in self.pde_rtol
+        ]
+        runs += [Resolution("pde", "dt", dt, {"dy": DEFAULT_DY, "dt": dt}) for dt in self.pde_dt]
+        runs += [
+            Resolution("pde", "dy+rtol", dy, {"dy": dy, "rtol": rtol})
+            for dy, rtol in self.pde_cheap
+        ]
+        runs += [Resolution("reduced", "rtol", rtol, {"rtol": rtol}) for rtol in self.reduced_rtol]
+        runs += [
+            Resolution("reduced", "order", order, {"rtol": 1e-4, "order": order})
+            for order in self.reduced_orders
+        ]
+        runs += [
+            Resolution("pde", "seed", seed, {"dy": DEFAULT_DY, "rtol": 1e-5, "seed": seed})
+            for seed in self.pde_seeds
+        ]
+        return runs
+
+    def other_scene_runs(self) -> list[Resolution]:
+        """At the further scenes: the reference pair, the defaults, a cheap PDE, a seed."""
+        return [
+            Resolution("pde", "dy", DEFAULT_DY, {"dy": DEFAULT_DY, "rtol": FINE_RTOL}),
+            Resolution("pde", "dy", 0.05, {"dy": 0.05, "rtol": FINE_RTOL}),
+            Resolution("pde", "rtol", 1e-5, {"dy": DEFAULT_DY, "rtol": 1e-5}),
+            Resolution("pde", "dy+rtol", 0.4, {"dy": 0.4, "rtol": 1e-3}),
+            Resolution("pde", "seed", 1, {"dy": DEFAULT_DY, "rtol": 1e-5, "seed": 1}),
+            Resolution("reduced", "rtol", 1e-4, {"rtol": 1e-4}),
+        ]
+
+
+QUICK = Study(
+    pde_dy=(0.4, 0.2),
+    pde_rtol=(),
+    pde_dt=(),
+    pde_cheap=(),
+    reduced_rtol=(1e-3,),
+    reduced_orders=(),
+    pde_seeds=(),
+    other_scenes=(),
+    sliding_dy=(0.4, 0.2, 0.1),
+)
+"""A small study (seconds) with the same structure, for tests and a first look."""
+
+
+def time_run(resolution: Resolution, p: ContinuumParameters, noise: Noise, t_end: float, **kw):
+    """The registered model's run at the resolution's settings (``seed`` among them, or 0)."""
+    model = registry.get(resolution.model)
+    settings = dict(resolution.settings)
+    seed = int(settings.pop("seed", 0) or 0)
+    kinds = {o.name: o.type for o in model.options}
+    settings = {k: kinds[k](v) if v is not None else v for k, v in settings.items()}
+    return model.run(p, noise, model.settings(settings), t_end=t_end, seed=seed, **kw)
+
+
+def run_stick_slip(
+    resolution: Resolution, p: ContinuumParameters, noise: Noise, t_end: float
+) -> tuple[dict, float]:
+    """Stick-slip answers of one model and resolution: ({observable: value}, wall s)."""
+    run = time_run(resolution, p, noise, t_end)
+    stats = slip_statistics(run)
+    answers = {name: float(stats[key]) for name, key in STICK_SLIP_OBSERVABLES.items()}
+    return answers, run.wall_time_s
+
+
+def sliding_stress(resolution: Resolution, p: ContinuumParameters, t_end: float) -> tuple:
+    """The steady-sliding stress ratio |sigma|/m: (value, wall s, simulated time). A model
+    with a steady state (a closed form or a direct solve) answers from it, others by a time
+    run of ``t_end``, from rest."""
+    model = registry.get(resolution.model)
+    if model.steady_state is not None:
+        start = time.perf_counter()
+        state = model.steady_state(p, NOISE, model.settings(resolution.settings))
+        value = math.nan if state is None else p.kappa * state["Delta"] / p.m
+        return value, time.perf_counter() - start, 0.0
+    run = time_run(resolution, p, NOISE, t_end)
+    stats = slip_statistics(run)
+    return float(stats["stress_ratio_mean"]), run.wall_time_s, t_end
+
+
+def richardson(fine: float, coarse: float, ratio: float, order: float = 2.0) -> float:
+    """The extrapolation h -> 0 of a quantity of the given order from h and h*ratio."""
+    return fine + (fine - coarse) / (ratio**order - 1.0)
+
+
+def _row(scene, res: Resolution, observable, value, reference, source, wall, t_span, cost):
+    return {
+        "scene": scene,
+        "model": res.model,
+        "knob": res.knob,
+        "knob_value": res.knob_value,
+        "settings": settings_text(res.settings),
+        "observable": observable,
+        "value": value,
+        "reference": reference,
+        "rel_error": abs(value - reference) / abs(reference) if reference else math.nan,
+        "sem": 0.0,
+        "reference_from": source,
+        "wall_s": wall,
+        "t_span": t_span,
+        "cost": cost,
+    }
+
+
+def continuum_tradeoff(
+    study: Study = Study(), announce: Callable[[str], None] = lambda text: None
+) -> list[dict]:
+    """Run the study; the rows of the trade table (:mod:`stickslip.core.tradetable`)."""
+    t_end = stick_slip_t_end(STICK_SLIP)
+    rows = _stick_slip_rows(STICK_SLIP, t_end, study.stick_slip_runs(), announce)
+    for V0, kappa in study.other_scenes:
+        p = STICK_SLIP.replace(V0=V0, kappa=kappa)
+        rows += _stick_slip_rows(p, stick_slip_t_end(p), study.other_scene_runs(), announce)
+    return rows + _sliding_rows(study, announce)
+
+
+def _stick_slip_rows(
+    p: ContinuumParameters,
+    t_end: float,
+    runs: list[Resolution],
+    announce: Callable[[str], None],
+) -> list[dict]:
+    scene = f"stick-slip V0={p.V0:g} kappa={p.kappa:g}"
+    results = []
+    for res in runs:
+        answers, wall = run_stick_slip(res, p, NOISE, t_end)
+        announce(f"{scene}: {res.model} {settings_text(res.settings)}: {wall:.2f} s")
+        results.append((res, answers, wall))
+    # the reference: Richardson in dy at the finest time control
+    by_dy = {r.knob_value: a for r, a, _ in results if r.model == "pde" and r.knob == "dy"}
+    fine, coarse = sorted(by_dy)[:2]
+    time_check = next(
+        (
+            a
+            for r, a, _ in results
+            if r.knob == "rtol" and r.model == "pde" and r.knob_value == 1e-5
+        ),
+        None,
+    )
+    rows = []
+    for name in STICK_SLIP_OBSERVABLES:
+        reference = richardson(by_dy[fine][name], by_dy[coarse][name], coarse / fine)
+        source = f"pde dy->0 (Richardson, dy = {fine:g}, {coarse:g}; rtol {FINE_RTOL:g})"
+        if time_check is not None and DEFAULT_DY in by_dy:
+            left = abs(time_check[name] - by_dy[DEFAULT_DY][name]) / abs(reference)
+            source += f"; rtol 1e-5 vs 1e-6 differ by {left:.1e}"
+        for res, answers, wall in results:
+            cost = wall / t_end
+            rows.append(_row(scene, res, name, answers[name], reference, source, wall, t_end, cost))
+    return rows
+
+
+def _sliding_rows(study: Study, announce: Callable[[str], None]) -> list[dict]:
+    p = SLIDING
+    scene = f"sliding V0={p.V0:g} kappa={p.kappa:g}"
+    runs = [Resolution("sliding", "dy", dy, {"dy": dy}) for dy in study.sliding_dy]
+    runs += [
+        Resolution("reduced", "closed form", 0.0, {}),
+        Resolution("pde", "run to steady state", DEFAULT_DY, {"dy": DEFAULT_DY, "rtol": 1e-5}),
+    ]
+    results = []
+    for res in runs:
+        value, wall, t_span = sliding_stress(res, p, study.sliding_t_end)
+        announce(f"{scene}: {res.model} {settings_text(res.settings)}: {wall:.3f} s")
+        results.append((res, value, wall, t_span))
+    by_dy = {r.knob_value: v for r, v, _, _ in results if r.model == "sliding"}
+    fine, coarse = sorted(by_dy)[:2]
+    reference = richardson(by_dy[fine], by_dy[coarse], coarse / fine)
+    source = f"sliding solver dy->0 (Richardson, dy = {fine:g}, {coarse:g})"
+    return [
+        _row(scene, res, SLIDING_OBSERVABLE, value, reference, source, wall, t_span, wall)
+        for res, value, wall, t_span in results
+    ]

@@ -1,0 +1,254 @@
+"""``stickslip sweep``, ``figures``, ``tradeoff`` and ``scene``: work over many runs
+(:mod:`stickslip.campaigns`), any registered model by name."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from stickslip.campaigns import registry
+from stickslip.cli.options import add_model_options, add_physics, model_settings, physics
+from stickslip.core.paper import NOISE_RATE
+from stickslip.core.resources import TRADE_FOLDER
+from stickslip.core.validation import ParameterError, one_of, raise_problems
+
+SWEPT_MODELS = registry.names(time_run=True)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from stickslip.campaigns.sweep import SweepSpec, parse_range, run_sweep
+
+    raise_problems([one_of("model", args.model, SWEPT_MODELS)])
+    settings = model_settings(args, args.model)
+    if args.md or args.md_cache:
+        if not registry.get(args.model).separate_process:
+            raise ParameterError(
+                [f"md = {args.md!r}: MD options apply only to model = 'md' (not {args.model!r})"]
+            )
+        settings.update(_md_options(args.md))
+        if args.md_cache:
+            settings["cache"] = args.md_cache
+    spec = SweepSpec(
+        model=args.model,
+        V0=tuple(parse_range(args.V0, args.log)),
+        kappas=tuple(args.kappa),
+        direction=args.direction,
+        noise_rate=args.noise_rate,
+        physics=physics(args, leave_out=("V0", "kappa")),
+        t_point=args.t_point,
+        cycles=args.cycles,
+        t_min=args.t_min,
+        settings=settings,
+    )
+    rows = run_sweep(
+        spec,
+        args.out,
+        jobs=args.jobs,
+        progress=not args.quiet,
+        scheduler=args.scheduler,
+        workers=args.workers,
+    )
+    if not args.quiet:
+        print(f"wrote {args.out}/sweep.csv ({len(rows)} points)")
+    return 0
+
+
+def _md_options(pairs: list[str]) -> dict:
+    """``["grains=500", "Lx=50"]`` as ``{"grains": 500, "Lx": 50.0}`` (``--md`` of sweep):
+    each a setting of the md model (:func:`stickslip.campaigns.registry.get`), of its type."""
+    options = registry.get("md").options
+    kinds = {o.name: o.type for o in options}
+    found, problems = {}, []
+    for pair in pairs:
+        name, _, value = pair.partition("=")
+        if name not in kinds:
+            valid = ", ".join(sorted(kinds))
+            problems.append(f"md option {name!r} is unknown (valid: {valid})")
+            continue
+        try:
+            number = float(value)
+            found[name] = int(number) if kinds[name] is int and number.is_integer() else number
+        except ValueError:
+            problems.append(f"md = {pair!r} is not NAME=NUMBER")
+    if problems:
+        raise ParameterError(problems)
+    return found
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    from stickslip.analysis.figures import render_all
+    from stickslip.campaigns.figure_runs import ensure_figure_runs
+
+    md_runs = {}
+    for V0, path in ((0.01, args.md_run_slow), (0.1, args.md_run_fast)):
+        if path is not None:
+            if not Path(path).is_file():
+                raise ParameterError([f"md run = {path!r} is not a file"])
+            md_runs[V0] = Path(path)
+    out = Path(args.out)
+    say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
+    ensure_figure_runs(out, md_runs, jobs=args.jobs, say=say)
+    captions = render_all(out)
+    (out / "captions.json").write_text(json.dumps(captions, indent=2))
+    if not args.quiet:
+        print(f"wrote {', '.join(sorted(captions))} (PNG and PDF) in {out}")
+    return 0
+
+
+def cmd_tradeoff(args: argparse.Namespace) -> int:
+    from stickslip.analysis.tradeoff_plots import pareto_front, plot_all
+    from stickslip.campaigns.tradeoff import QUICK, Study, continuum_tradeoff
+    from stickslip.core.tradetable import write_table
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
+    rows = continuum_tradeoff(QUICK if args.quick else Study(), announce=say)
+    write_table(rows, out / "tradeoff.csv")
+    plots = plot_all(rows, out)
+    print(f"wrote {out / 'tradeoff.csv'} ({len(rows)} rows) and {len(plots)} Pareto plots")
+    main_scenes = sorted({r["scene"] for r in rows if r["knob"] != "seed"})
+    for scene in main_scenes:
+        for name in sorted({r["observable"] for r in rows if r["scene"] == scene}):
+            mine = [r for r in rows if r["scene"] == scene and r["observable"] == name]
+            print(f"\n{name} ({scene}), reference {mine[0]['reference']:.6g}; Pareto front:")
+            for r in pareto_front([r for r in mine if r["knob"] != "seed"]):
+                print(
+                    f"  {r['model']:<8} {r['settings']:<24} error {r['rel_error']:.2e}  "
+                    f"cost {r['cost']:.2e}"
+                )
+    return 0
+
+
+def cmd_scene(args: argparse.Namespace) -> int:
+    from stickslip.campaigns.scenes import MD_QUESTIONS, answer, choose, load_table, read_scene
+
+    raise_problems([None if args.model is None else one_of("model", args.model, registry.names())])
+    scene = read_scene(args.file)
+    rows = [] if scene.question in MD_QUESTIONS else load_table(args.table)
+    choice = choose(scene, rows, args.model)
+    report = {
+        "scene": scene.name,
+        "question": scene.question,
+        "tolerance": scene.tolerance,
+        "model": choice.model,
+        "settings": choice.settings,
+        "why": choice.reason,
+        "table_error_relative": choice.table_error,
+        "error_bound_relative": choice.bound,
+        "estimated_cost": choice.cost,
+    }
+    if not args.dry_run:
+        result = answer(scene, choice, md_out=Path(args.out) if args.out else None)
+        report.update(answer=result["value"], error=result["error"], wall_s=result["wall_s"])
+    if args.json:
+        print(json.dumps(report, indent=2, default=lambda x: None if x != x else x))
+        return 0
+    for key, value in report.items():
+        shown = f"{value:.6g}" if isinstance(value, float) and math.isfinite(value) else value
+        print(f"{key:<22} {shown}")
+    return 0
+
+
+def add_subcommands(sub: argparse._SubParsersAction) -> None:
+    """Add ``sweep``, ``figures``, ``tradeoff`` and ``scene``."""
+    w = sub.add_parser("sweep", help="V0 sweep with continuation, both directions, resumable")
+    w.add_argument(
+        "--model", default="reduced", help=f"{', '.join(SWEPT_MODELS)} (default reduced)"
+    )
+    w.add_argument("--V0", required=True, help="START:STOP:N pulling speeds")
+    w.add_argument("--log", action="store_true", help="geometric spacing of V0")
+    w.add_argument("--direction", default="both", help="up, down or both (default)")
+    w.add_argument("--kappa", type=float, nargs="+", default=[2.7], help="one chain per kappa")
+    add_physics(w, leave_out=("V0", "kappa"))
+    w.add_argument(
+        "--noise-rate", type=float, default=NOISE_RATE, help=f"noise rate (default {NOISE_RATE:g})"
+    )
+    add_model_options(w, tuple(m for m in SWEPT_MODELS if not registry.get(m).separate_process))
+    w.add_argument(
+        "--t-point",
+        type=float,
+        default=None,
+        help="run length per point (default: first loading + --cycles cycles)",
+    )
+    w.add_argument("--cycles", type=int, default=3, help="slip cycles per point (default 3)")
+    w.add_argument("--t-min", type=float, default=0.0, help="least run length per point")
+    backend = w.add_argument_group(
+        "where the points run (default: a local process pool, which needs no extra "
+        "package and starts at once; a Dask cluster spreads the points over many machines)"
+    )
+    backend.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help="process pool: chains run side by side (default: the cores)",
+    )
+    backend.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run each point as a task on a Dask cluster (pip install 'stickslip[cluster]'): "
+        "'local' starts one on this machine, else the scheduler's address (tcp://HOST:8786) "
+        "of a cluster started with dask scheduler / dask worker whose workers see --out at "
+        "the same path (default: none, the process pool)",
+    )
+    backend.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="--scheduler local: worker processes (default: the cores)",
+    )
+    w.add_argument(
+        "--md",
+        nargs="+",
+        default=[],
+        metavar="NAME=VALUE",
+        help="model md: further stickslip md parameters, e.g. grains=500 Lx=50 preload=0.25",
+    )
+    w.add_argument("--md-cache", default=None, help="model md: the packing cache folder")
+    w.add_argument("--out", required=True, help="folder of the sweep (resumed if it exists)")
+    w.add_argument("--quiet", action="store_true", help="no progress")
+    w.set_defaults(func=cmd_sweep)
+
+    f = sub.add_parser("figures", help="the paper's Figs. 1-4 (PNG, PDF), making the runs")
+    f.add_argument("--out", required=True, help="folder (its runs/ are reused)")
+    f.add_argument(
+        "--md-run-slow",
+        default=None,
+        help="MD run file at V0 = 0.01 to use (default: a small run is made)",
+    )
+    f.add_argument("--md-run-fast", default=None, help="MD run file at V0 = 0.1 to use")
+    f.add_argument("--jobs", type=int, default=None, help="parallel sweep chains")
+    f.add_argument("--quiet", action="store_true", help="no progress")
+    f.set_defaults(func=cmd_figures)
+
+    t = sub.add_parser(
+        "tradeoff", help="measure error against cost for each resolution knob (trade table)"
+    )
+    t.add_argument(
+        "--out",
+        default=str(TRADE_FOLDER),
+        help="folder for tradeoff.csv and the Pareto plots (default: data/tradeoff of the "
+        "current folder, the repository's when run from its root)",
+    )
+    t.add_argument("--quick", action="store_true", help="a small study (seconds), for a first look")
+    t.add_argument("--quiet", action="store_true", help="no line per run")
+    t.set_defaults(func=cmd_tradeoff)
+
+    s = sub.add_parser("scene", help="answer a scene file's question with the cheapest model")
+    s.add_argument(
+        "file", help="scene file (TOML), or the name of a shipped scene (fig2_period, ...)"
+    )
+    s.add_argument("--model", default=None, help=f"use this model ({', '.join(registry.names())})")
+    s.add_argument(
+        "--table", default=None, help="trade table (default: the shipped data/tradeoff one)"
+    )
+    s.add_argument(
+        "--dry-run", action="store_true", help="say what would run, and why; run nothing"
+    )
+    s.add_argument("--out", default=None, help="MD questions: keep the MD run file here")
+    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.set_defaults(func=cmd_scene)

@@ -1,0 +1,347 @@
+"""One MD run as a process: its command line, the MPI relaunch, signals, the run file.
+
+``stickslip md`` (:mod:`stickslip.cli.md`) parses its options and calls :func:`run_to_file`;
+campaigns that need an MD run start that command in a process of its own
+(:func:`md_command`, :func:`run_in_process`), since LAMMPS restores a restart file's contact
+history only into the first granular pair style of a process.
+
+``np > 1`` runs on that many MPI ranks: the command starts itself again under the ``mpirun``
+of the ``mpich`` wheel, and every rank drives its part of one LAMMPS run; ``threads > 1``
+uses OpenMP threads per rank. Long runs write checkpoints (restart files beside the run file,
+:mod:`stickslip.orchestrate.checkpoint`) every ``restart_every`` steps; SIGINT or SIGTERM ends
+a run at the next chunk with a checkpoint and exit status 128 + the signal's number; a run
+is continued from its checkpoint (``resume``) in a fresh process, or a new run (another V0,
+say) started from a run's final state (``from_state``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from stickslip.core.validation import ParameterError, raise_problems
+from stickslip.orchestrate.checkpoint import CheckpointError, SavedRun
+from stickslip.orchestrate.parameters import MDParameters
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+RESTART_EVERY = 200_000  # steps between checkpoints: ~16 time units at the default dt
+# parameters that a run from a saved state takes from it: the packing, the plate, the spring
+KEPT_FROM_STATE = (*MDParameters.PACKING_FIELDS, "kappa", "preload", "Delta_start")
+
+MD_OPTIONS = {
+    # option: (attribute, type, help)
+    "--V0": ("V0", float, "pulling speed [sqrt(g d_p)]"),
+    "--m": ("m", float, "plate mass per unit length M/Lx [m_p/d_p]"),
+    "--kappa": ("kappa", float, "spring stiffness per unit length K/Lx [m_p g/d_p^2]"),
+    "--preload": ("preload", float, "initial spring force, fraction of the plate weight"),
+    "--grains": ("grains", int, "number of grains"),
+    "--Lx": ("Lx", float, "box length, periodic in x [d_p]"),
+    "--polydispersity": ("polydispersity", float, "diameters uniform in [1-w, 1+w]"),
+    "--kn": ("kn", float, "normal contact stiffness [m_p g/d_p]"),
+    "--kt-ratio": ("kt_ratio", float, "kt/kn"),
+    "--gamma-n": ("gamma_n", float, "normal damping [sqrt(g/d_p)]"),
+    "--gamma-t-ratio": ("gamma_t_ratio", float, "gamma_t/gamma_n"),
+    "--mu": ("mu", float, "Coulomb friction coefficient"),
+    "--dt": ("dt", float, "time step [sqrt(d_p/g)]; above t_c/25 (the energy bound) refused"),
+    "--dt-factor": ("dt_factor", float, "default time step t_c/dt-factor, dt-factor >= 25"),
+    "--t-end": ("t_end", float, "length of the sheared run [sqrt(d_p/g)]"),
+    "--seed": ("seed", int, "seed of the pouring"),
+    "--V-tr": ("V_tr", float, "slip threshold stored for the analysis [sqrt(g d_p)]"),
+    "--V-tr-off": ("V_tr_off", float, "end-of-slip threshold stored for the analysis"),
+    "--series-interval": ("series_interval", float, "time between series samples"),
+    "--sample-interval": ("sample_interval", float, "time between contact samples"),
+    "--profile-interval": ("profile_interval", float, "time between stored profiles"),
+    "--bin-width": ("bin_width", float, "profile bin height [d_p]"),
+    "--dump-interval": (
+        "dump_interval",
+        float,
+        "write the atoms to a LAMMPS dump trajectory every this much time, a whole number "
+        "of sample intervals (md: RUN.lammpsdump beside --out; deck: trajectory.lammpsdump; "
+        "read with stickslip analyze RUN.h5 --trajectory); 0: none",
+    ),
+    "--pour-fraction": ("pour_fraction", float, "area fraction of the poured cloud"),
+    "--ke-tol": ("ke_tol", float, "settled below this kinetic energy per grain [m_p g d_p]"),
+    "--settle-chunk": ("settle_chunk", float, "time between settling checks"),
+    "--settle-chunks": ("settle_chunks", int, "most settling checks per stage"),
+}
+"""The options of one MD run, one per :class:`MDParameters` field a user sets."""
+
+
+def options_for(p: MDParameters) -> list[str]:
+    """The ``stickslip md`` (or ``deck``) options that give the parameters ``p``."""
+    argv = []
+    for option, (attr, _, _) in MD_OPTIONS.items():
+        if getattr(p, attr) is not None:
+            argv += [option, repr(getattr(p, attr))]
+    return argv
+
+
+def md_command(*args: str) -> list[str]:
+    """The command line of ``stickslip md ARGS`` run by this Python."""
+    return [sys.executable, "-m", "stickslip.cli", "md", *args]
+
+
+def run_in_process(args: list[str], what: str) -> None:
+    """Run ``stickslip md ARGS`` in a process of its own; raise RuntimeError if it fails."""
+    done = subprocess.run(md_command("--quiet", *args), capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"stickslip md ({what}) failed: {done.stderr.strip()}")
+
+
+def trajectory_path(out: Path) -> Path:
+    """The trajectory that ``dump_interval`` writes beside the run file: ``RUN.lammpsdump``.
+
+    LAMMPS writes it as ``.RUN.lammpsdump.partial`` and it is renamed once the run file is
+    written, so an interrupted run leaves no trajectory under that name.
+    """
+    return out.with_suffix(".lammpsdump")
+
+
+def under_mpirun() -> bool:
+    """Whether this process is one of the ranks that ``mpirun`` started."""
+    return "PMI_SIZE" in os.environ or "PMI_RANK" in os.environ
+
+
+def check_run_file(out: Path) -> None:
+    """The run file name must suit LAMMPS's write_restart (restart files go beside it)."""
+    if out.is_dir():
+        raise ParameterError([f"out = {str(out)!r} is a folder; give a file name (RUN.h5)"])
+    text = str(out.absolute())
+    if any(c.isspace() for c in text) or "*" in text or "%" in text:
+        raise ParameterError(
+            [
+                f"out = {str(out)!r}: restart files go beside it, and LAMMPS reads no "
+                "whitespace, '*' or '%' in their path; valid: a path without them"
+            ]
+        )
+
+
+def resolve(
+    given: dict, *, resume: str | None, from_state: str | None, threads: int
+) -> tuple[MDParameters, SavedRun | None]:
+    """The run's parameters, and the saved run it continues or starts from (or None).
+
+    ``resume`` takes every parameter from the run file and refuses ``given`` values that
+    differ; ``from_state`` takes the packing, plate and spring from the run given (refusing
+    values that differ), the spring's deflection from its last checkpoint, the rest from
+    ``given`` (or, where not given, from that run).
+    """
+    from stickslip.orchestrate.packing import style_variant
+
+    if resume is None and from_state is None:
+        return MDParameters(**given), None
+    option, path = ("resume", resume) if resume is not None else ("from_state", from_state)
+    try:
+        saved = SavedRun.load(path)
+    except CheckpointError as err:
+        raise ParameterError([f"{option} = {path!r}: {err}"]) from None
+    stored = saved.parameters
+    fixed = stored if option == "resume" else {k: stored[k] for k in KEPT_FROM_STATE}
+    how = (
+        "--resume keeps the run's parameters"
+        if option == "resume"
+        else "a run from a saved state keeps its packing, plate and spring"
+    )
+    problems = [
+        f"{name} = {value!r} differs from {name} = {fixed[name]!r} in {path}; {how} "
+        f"(valid: {fixed[name]!r}, or leave the option out)"
+        for name, value in given.items()
+        if name in fixed and fixed[name] != value
+    ]
+    variant = saved.run.attrs["pair_style_variant"]
+    if style_variant(threads) != variant:
+        needed = "above 1" if variant else "1"
+        problems.append(
+            f"threads = {threads}: {path} was run with the {variant or 'plain'} pair "
+            f"style, whose contact history LAMMPS restores only into the same; valid: threads "
+            f"{needed}"
+        )
+    if option == "resume" and saved.run.complete:
+        problems.append(
+            f"resume = {path!r}: the run is complete (t = {saved.t:g}); nothing to continue "
+            "(--from-state starts a new run from its final state)"
+        )
+    raise_problems(problems)
+    if option == "resume":
+        return MDParameters(**stored), saved
+    fields = {**stored, **given, "preload": 0.0}
+    fields["Delta_start"] = float(saved.run.series.Delta[-1])
+    return MDParameters(**fields), saved
+
+
+class StopSignals:
+    """SIGINT and SIGTERM, caught for the length of a command: they ask the run to stop at
+    the end of its current chunk (``signals()`` is the first one's number, 0 before any).
+
+    A launcher of MPI ranks forwards them to ``mpirun`` as SIGTERM, which passes SIGTERM on
+    to every rank (a second SIGINT would make MPICH's mpirun abort the ranks at once).
+    """
+
+    def __init__(self):
+        self.received = 0
+        self.child: subprocess.Popen | None = None
+        self._before = {s: signal.signal(s, self._catch) for s in STOP_SIGNALS}
+
+    def _catch(self, signum: int, _frame) -> None:
+        self.received = self.received or signum
+        if self.child is not None and self.child.poll() is None:
+            self.child.send_signal(signal.SIGTERM)
+
+    def __call__(self) -> int:
+        return self.received
+
+    def __enter__(self) -> StopSignals:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, handler in self._before.items():
+            signal.signal(s, handler)
+
+
+def _end_with_parent() -> None:
+    """In a child process: have Linux send it SIGTERM when its parent dies (a launcher
+    killed outright then still stops its ranks cleanly, with a checkpoint)."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+
+
+@dataclass(frozen=True)
+class Launch:
+    """How one ``stickslip md`` process runs: everything but the physics.
+
+    ``argv`` is the command's own argument list (after ``stickslip``), which the MPI ranks
+    are started with again; ``say`` prints progress lines (rank 0, unless quiet).
+    """
+
+    out: Path
+    np: int = 1
+    threads: int = 1
+    cache: Path | None = None
+    log: str | None = None
+    restart_every: int = RESTART_EVERY
+    resume: bool = False
+    from_state: bool = False
+    quiet: bool = False
+    argv: tuple[str, ...] = ()
+
+
+def _launch_ranks(launch: Launch, signals: StopSignals) -> int:
+    """Run this command again under mpirun on ``launch.np`` ranks; its exit status."""
+    command = [str(Path(sys.executable).parent / "mpirun"), "-np", str(launch.np)]
+    command += [sys.executable, "-m", "stickslip.cli", *launch.argv]
+    signals.child = subprocess.Popen(command, preexec_fn=_end_with_parent)
+    status = signals.child.wait()
+    return 128 + signals.received if signals.received else status
+
+
+def run_to_file(
+    p: MDParameters,
+    saved: SavedRun | None,
+    launch: Launch,
+    say: Callable[[str], None] = lambda text: None,
+) -> int:
+    """Run ``p`` (from the packing, or from ``saved``) into ``launch.out``; the exit status.
+
+    0 when the run file is complete; 128 + N when signal N stopped it (the file then holds
+    the run up to its last checkpoint, marked incomplete); 1 on a LAMMPS error.
+    """
+    from stickslip.core.progress import Progress
+    from stickslip.core.runformat import write_run
+    from stickslip.orchestrate import mpi
+    from stickslip.orchestrate.engine import LammpsError
+    from stickslip.orchestrate.lammps_loader import LammpsUnavailable, load_lammps
+    from stickslip.orchestrate.packing import ensure_packing, find_packing
+    from stickslip.orchestrate.shear import RunStopped, run_md
+
+    mpirun = Path(sys.executable).parent / "mpirun"
+    if launch.np > 1 and not mpirun.exists():
+        raise ParameterError([f"np = {launch.np}: no mpirun beside {sys.executable}"])
+    out = launch.out
+
+    def tell(text: str) -> None:
+        if mpi.rank() == 0:
+            say(text)
+
+    with StopSignals() as signals:
+        try:
+            packing = None
+            if not under_mpirun():  # prepare (in its own lmp process) before any MPI relaunch
+                if saved is None:
+                    packing = ensure_packing(
+                        p, launch.cache, np=launch.np, threads=launch.threads, announce=tell
+                    )
+                    tell(
+                        f"packing {packing.key}: "
+                        f"{'prepared' if packing.prepared_now else 'from the cache'} "
+                        f"({packing.folder})"
+                    )
+                if signals.received:  # during the preparation: the run has not started
+                    return 128 + signals.received
+                if launch.np > 1:
+                    return _launch_ranks(launch, signals)
+            if saved is None:
+                packing = find_packing(p, launch.cache, threads=launch.threads)
+                if packing is None:
+                    raise LammpsUnavailable(f"rank {mpi.rank()}: the packing is not in the cache")
+            load_lammps()
+            if mpi.size() != launch.np:
+                raise ParameterError([f"np = {launch.np}, but this run has {mpi.size()} MPI ranks"])
+            root = mpi.rank() == 0
+            progress = None if launch.quiet or not root else Progress("md")
+            command = " ".join(["stickslip", *launch.argv])
+            trajectory = trajectory_path(out.resolve())
+            partial = trajectory.with_name(f".{trajectory.name}.partial")
+
+            def write(run) -> None:
+                run.attrs["command_resumed" if launch.resume else "command"] = command
+                if p.dump_steps and run.complete:
+                    run.attrs["trajectory"] = trajectory.name
+                write_run(out, run)
+
+            run = run_md(
+                p,
+                packing,
+                state=saved if launch.from_state else None,
+                resume=saved if launch.resume else None,
+                threads=launch.threads,
+                progress=progress,
+                log=launch.log,
+                run_file=out,
+                restart_every=launch.restart_every,
+                on_checkpoint=write,
+                stop=signals,
+                trajectory=partial,
+            )
+        except RunStopped as stopped:  # said even when quiet: the exit status is not 0
+            if mpi.rank() == 0:
+                print(
+                    f"stickslip md: stopped by {signal.Signals(stopped.signal).name} at t = "
+                    f"{stopped.t:g}: {out} holds the run so far (complete = False) and its "
+                    f"checkpoint; continue with stickslip md --resume {out}",
+                    file=sys.stderr,
+                )
+            mpi.barrier()
+            mpi.finalize()
+            return 128 + stopped.signal
+        except (LammpsError, LammpsUnavailable) as err:
+            print(f"stickslip md: error: {err}", file=sys.stderr)
+            return 1
+    if run is not None:  # rank 0; the run file is written (the final checkpoint)
+        if progress is not None:
+            progress.done()
+        if p.dump_steps:
+            partial.replace(trajectory)
+        tell(
+            f"wrote {out} (md, {len(run.series.t)} samples, {len(run.profiles.t)} profiles, "
+            f"t_end = {run.series.t[-1]:g}, {run.wall_time_s:.1f} s)"
+        )
+    # the other ranks wait for the file, then all end MPI before exiting (mpi.finalize)
+    mpi.barrier()
+    mpi.finalize()
+    return 0

@@ -1,0 +1,107 @@
+"""The common HDF5 run format: round trip, provenance, atomic writes, bad files."""
+
+import h5py
+import numpy as np
+import pytest
+
+from stickslip.analysis import RunFileError, load_run
+from stickslip.core import runformat
+from stickslip.core.runformat import Profiles, Run, Series, write_run
+
+
+def _run():
+    t = np.linspace(0, 1, 5)
+    series = Series(t=t, x=t, V=t, sigma=-t, F=t, Delta=t, extra={"phase": np.zeros(5, np.int8)})
+    profiles = Profiles(y=-np.arange(3.0), t=t[:2], rho=np.ones((2, 3)), v=np.zeros((2, 3)))
+    return Run(
+        model="pde",
+        parameters={"m": 20.0, "noise": None},
+        series=series,
+        profiles=profiles,
+        seed=7,
+        wall_time_s=1.5,
+        attrs={"n_steps": 4},
+    )
+
+
+def test_round_trip_with_provenance(tmp_path):
+    path = write_run(tmp_path / "run.h5", _run())
+    back = load_run(path)
+    np.testing.assert_array_equal(back.series.sigma, -np.linspace(0, 1, 5))
+    np.testing.assert_array_equal(back.profiles.rho, np.ones((2, 3)))
+    assert back.parameters == {"m": 20.0, "noise": None}
+    assert back.seed == 7 and back.model == "pde" and back.complete
+    assert back.attrs["n_steps"] == 4
+    assert back.package_version and back.created
+    with h5py.File(path) as h5:
+        assert h5["series/V"].attrs["units"].decode() == "sqrt(g d_p)"  # fixed-length UTF-8
+        assert h5["parameters"].attrs["m"] == 20.0
+
+
+def test_failed_write_leaves_no_file(tmp_path, monkeypatch):
+    def broken(group, name, *args):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(runformat, "_write_dataset", broken)
+    with pytest.raises(OSError, match="disk full"):
+        write_run(tmp_path / "run.h5", _run())
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_files_give_clear_errors(tmp_path):
+    with pytest.raises(RunFileError, match="no such file"):
+        load_run(tmp_path / "missing.h5")
+    (tmp_path / "junk.h5").write_bytes(b"not hdf5 at all")
+    with pytest.raises(RunFileError, match="cannot be read"):
+        load_run(tmp_path / "junk.h5")
+    good = write_run(tmp_path / "good.h5", _run())
+    (tmp_path / "cut.h5").write_bytes(good.read_bytes()[:2000])
+    with pytest.raises(RunFileError):
+        load_run(tmp_path / "cut.h5")
+    with h5py.File(tmp_path / "other.h5", "w") as h5:
+        h5.attrs["format"] = "something-else"
+    with pytest.raises(RunFileError, match="not a stickslip run file"):
+        load_run(tmp_path / "other.h5")
+    with h5py.File(good, "a") as h5:
+        del h5["series/V"]
+    with pytest.raises(RunFileError, match="series/V"):
+        load_run(good)
+
+
+def test_xarray_reads_the_axes_with_their_labels(tmp_path):
+    xr = pytest.importorskip("xarray")
+    run = _run()
+    path = write_run(tmp_path / "run.h5", run)
+    profiles = xr.open_dataset(path, group="profiles", engine="h5netcdf")
+    assert profiles["rho"].dims == ("t", "y")
+    np.testing.assert_array_equal(profiles["y"], run.profiles.y)
+    np.testing.assert_array_equal(profiles["t"], run.profiles.t)
+    series = xr.open_dataset(path, group="series", engine="h5netcdf")
+    assert series["V"].dims == ("t",) and series["phase"].dims == ("t",)
+    np.testing.assert_array_equal(series["t"], run.series.t)
+    top = xr.open_dataset(path, engine="h5netcdf")
+    assert top.attrs["model"] == "pde" and top.attrs["schema_version"] == 2
+    assert isinstance(top.attrs["parameters_json"], str)  # UTF-8 strings, not bytes
+
+
+def test_schema_version_1_files_are_still_read(tmp_path):
+    """Version 1 is version 2 without the dimension scales (the MD runs in data/md)."""
+    path = write_run(tmp_path / "run.h5", _run())
+    old = tmp_path / "v1.h5"
+    with h5py.File(path) as new, h5py.File(old, "w") as h5:
+        for key, value in new.attrs.items():
+            h5.attrs[key] = value
+        h5.attrs["schema_version"] = 1
+        for group in ("parameters", "series", "profiles"):
+            out = h5.create_group(group)
+            for key, value in new[group].attrs.items():
+                out.attrs[key] = value
+            for name, dataset in new[group].items():
+                out[name] = dataset[()]
+    back = load_run(old)
+    np.testing.assert_array_equal(back.series.sigma, _run().series.sigma)
+    np.testing.assert_array_equal(back.profiles.rho, _run().profiles.rho)
+    with h5py.File(old, "a") as h5:
+        h5.attrs["schema_version"] = 3
+    with pytest.raises(RunFileError, match="schema version 3, this stickslip reads 1, 2"):
+        load_run(old)
