@@ -227,6 +227,33 @@ def detect_slips(
     return events
 
 
+def per_event_values(events: list[SlipEvent]) -> dict[str, list[float]]:
+    """Each event statistic's values over ``events``: ``period`` (between onsets),
+    ``slip_duration``, ``deflection_min``, ``deflection_drop``, ``stress_drop_ratio``,
+    ``v_max`` and ``dilation`` of the complete ones, ``onset_stress_ratio``,
+    ``deflection_max`` and ``precursor_lead`` of all."""
+    complete = [e for e in events if e.complete]
+    return {
+        "period": list(np.diff([e.onset for e in events])),
+        "slip_duration": [e.duration for e in complete],
+        "onset_stress_ratio": [e.onset_stress_ratio for e in events],
+        "deflection_max": [e.deflection_max for e in events],
+        "deflection_min": [e.deflection_min for e in complete],
+        "deflection_drop": [e.deflection_max - e.deflection_min for e in complete],
+        "stress_drop_ratio": [e.stress_drop_ratio for e in complete],
+        "v_max": [e.v_max for e in complete],
+        "dilation": [e.dilation for e in complete],
+        "precursor_lead": [e.precursor_lead for e in events],
+    }
+
+
+def event_values(run: Run, *, skip: int = 1, **detection) -> dict[str, list[float]]:
+    """The run's per-event statistics (:func:`per_event_values`) over its events after the
+    first ``skip``; ``detection`` goes to :func:`detect_slips`."""
+    raise_problems([non_negative("skip", skip)])
+    return per_event_values(detect_slips(run, **detection)[skip:])
+
+
 def slip_statistics(run: Run, *, skip: int = 1, **detection) -> dict:
     """Statistics of a run's slips, as one flat dict (the ``stickslip analyze`` output).
 
@@ -259,18 +286,7 @@ def slip_statistics(run: Run, *, skip: int = 1, **detection) -> dict:
         t0, t1 = events[0].end, float(s.t[-1])
     else:
         t0, t1 = float(s.t[0]), float(s.t[-1])
-    per_event = {
-        "period": np.diff(onsets),
-        "slip_duration": [e.duration for e in complete],
-        "onset_stress_ratio": [e.onset_stress_ratio for e in used],
-        "deflection_max": [e.deflection_max for e in used],
-        "deflection_min": [e.deflection_min for e in complete],
-        "deflection_drop": [e.deflection_max - e.deflection_min for e in complete],
-        "stress_drop_ratio": [e.stress_drop_ratio for e in complete],
-        "v_max": [e.v_max for e in complete],
-        "dilation": [e.dilation for e in complete],
-        "precursor_lead": [e.precursor_lead for e in used],
-    }
+    per_event = per_event_values(used)
     out = {
         "model": run.model,
         "regime": regime,

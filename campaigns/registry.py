@@ -270,7 +270,7 @@ register(
         name="md",
         summary="LAMMPS molecular dynamics of grains under the plate (hours per slip series)",
         parameters=MDParameters,
-        answers=frozenset({STICK_SLIP, SLIDING, GRAINS}),
+        answers=frozenset({STICK_SLIP, GRAINS}),
         run=_run_md,
         options=_md_options(),
         separate_process=True,

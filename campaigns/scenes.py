@@ -26,14 +26,17 @@ go to MD, which reports its standard error over the slips instead.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
-import tempfile
 import tomllib
 from dataclasses import dataclass, field
 from importlib.resources import as_file
 from pathlib import Path
 
-from stickslip.campaigns import registry
+from stickslip.campaigns import md_answers, registry
+from stickslip.campaigns.md_answers import EVENT_STATISTIC, choose_knobs
+from stickslip.campaigns.stopping import StoppingRule
 from stickslip.campaigns.tradeoff import (
     NOISE,
     SLIDING_OBSERVABLE,
@@ -47,10 +50,13 @@ from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.resources import scene_file, shipped_table
 from stickslip.core.tradetable import parse_settings, read_table
 from stickslip.core.validation import ParameterError, in_range, one_of, positive, raise_problems
-from stickslip.orchestrate.parameters import MDParameters
 
 SAFETY = 2.0
 NEAR = math.log(2.0)  # a table scene within a factor 2 in V0 and kappa counts as near
+MD_TABLE = "md_tradeoff.csv"
+MD_RECORD = "md_tradeoff.json"
+MD_FOLDER = Path("runs") / "scenes"  # where MD answers keep their runs, in the current folder
+DEFAULT_SEEDS = 2  # independent packings run side by side
 MD_QUESTIONS = {
     "dilation": "dilation_mean",
     "drop_size_distribution": "deflection_drop",
@@ -75,6 +81,7 @@ class Scene:
     t_end: float | None = None
     md: dict = field(default_factory=dict)
     name: str = ""
+    model: str | None = None
 
     def physics(self) -> ContinuumParameters:
         return ContinuumParameters(**self.parameters)
@@ -92,7 +99,7 @@ def read_scene(name: str | Path) -> Scene:
         data = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as err:
         raise ParameterError([f"scene = {str(path)!r}: cannot be read as TOML ({err})"]) from None
-    known = {"question", "tolerance", "parameters", "run", "md", "description"}
+    known = {"question", "tolerance", "parameters", "run", "md", "model", "description"}
     problems = [
         f"scene key {k!r} is unknown (valid: {', '.join(sorted(known))})"
         for k in data
@@ -115,6 +122,9 @@ def read_scene(name: str | Path) -> Scene:
     t_end = data.get("run", {}).get("t_end")
     if t_end is not None:
         problems.append(positive("t_end", t_end))
+    model = data.get("model")
+    if model is not None and question in QUESTIONS:
+        problems.append(one_of("model", model, registry.names(needs(question))))
     raise_problems(problems)
     scene = Scene(
         question=question,
@@ -123,6 +133,7 @@ def read_scene(name: str | Path) -> Scene:
         t_end=None if t_end is None else float(t_end),
         md=dict(data.get("md", {})),
         name=path.name.removesuffix(".toml"),
+        model=model,
     )
     scene.physics()  # the physics' own ranges
     return scene
@@ -163,24 +174,20 @@ def _seed_spread(rows: list[dict]) -> float:
 def choose(scene: Scene, rows: list[dict], model: str | None = None) -> Choice:
     """The cheapest model and resolution whose error bound meets the scene's tolerance.
 
-    ``model`` restricts the choice to one registered model; one that the trade table does
-    not hold runs at its default settings, its error unmeasured (the reason says so).
+    ``model`` (else the scene's own) restricts the choice to one registered model; one that
+    the trade table does not hold runs at its default settings, its error unmeasured (the
+    reason says so). MD (asked for, or the only model that answers) picks its knobs from
+    the MD trade table (:func:`stickslip.campaigns.md_answers.choose_knobs`) and runs until
+    the standard error meets the tolerance.
     """
+    model = model or scene.model
     able = registry.names(needs(scene.question))
     if model is not None and model not in able:
         raise ParameterError(
             [f"model = {model!r} does not answer {scene.question} (valid: {', '.join(able)})"]
         )
-    if scene.question in MD_QUESTIONS:
-        return Choice(
-            "md",
-            dict(scene.md),
-            math.nan,
-            math.nan,
-            math.nan,
-            f"{scene.question} is a property of the grains: the continuum models "
-            "have none, so MD answers it (error: the standard error over its slips)",
-        )
+    if scene.question in MD_QUESTIONS or model == "md":
+        return _md_choice(scene)
     mine = [r for r in rows if r["observable"] == scene.question]
     if model is not None and not any(r["model"] == model for r in mine):
         return Choice(
@@ -249,12 +256,57 @@ def choose(scene: Scene, rows: list[dict], model: str | None = None) -> Choice:
     return Choice(name, parse_settings(settings), r["rel_error"], bound, cost, reason)
 
 
-def answer(scene: Scene, choice: Choice, *, md_out: Path | None = None) -> dict:
-    """Run the chosen model; the answer, its error bound and the cost."""
+def _md_choice(scene: Scene) -> Choice:
+    """MD's knobs for the scene: the cheapest time step and stiffness the MD trade table
+    cannot tell from the finest, under the scene's own ``[md]`` settings."""
+    grains = (
+        ""
+        if scene.question not in MD_QUESTIONS
+        else (
+            f"{scene.question} is a property of the grains: the continuum models have none, so "
+            "MD answers it; "
+        )
+    )
+    with as_file(shipped_table(MD_TABLE)) as path:
+        rows = read_table(path)
+    try:
+        knobs, why = choose_knobs(rows, scene.question)
+    except ParameterError:
+        knobs, why = {}, f"the MD trade table does not measure {scene.question}: default knobs"
+    fixed = sorted(set(knobs) & set(scene.md))
+    if fixed:
+        why += f"; the scene sets {', '.join(fixed)} itself"
+    settings = {**knobs, **scene.md}
+    rule = StoppingRule(min(scene.tolerance, 1.0))
+    return Choice(
+        "md",
+        settings,
+        math.nan,
+        rule.tolerance,
+        math.nan,
+        f"{grains}{why}; run length: {rule.text}",
+    )
+
+
+def answer(
+    scene: Scene,
+    choice: Choice,
+    *,
+    md_out: Path | None = None,
+    jobs: int | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    say=lambda text: None,
+) -> dict:
+    """Run the chosen model; the answer, its error bound and the cost. MD runs its seeds
+    side by side (``jobs``, or a Dask ``scheduler``) into ``md_out`` (default
+    ``runs/scenes/NAME-KEY``), reusing what an earlier answer there left."""
     p = scene.physics()
     res = Resolution(choice.model, "", 0.0, choice.settings)
     if registry.get(choice.model).separate_process:
-        return _md_answer(scene, md_out)
+        return _md_answer(
+            scene, choice, md_out, jobs=jobs, scheduler=scheduler, workers=workers, say=say
+        )
     if scene.question == SLIDING_OBSERVABLE:
         value, wall, _ = sliding_stress(res, p, scene.run_length())
     else:
@@ -269,28 +321,55 @@ def answer(scene: Scene, choice: Choice, *, md_out: Path | None = None) -> dict:
     return {"value": value, "error": error, "wall_s": wall}
 
 
-def _md_answer(scene: Scene, out: Path | None) -> dict:
-    """MD in its own process (LAMMPS keeps the contact history of one run per process)."""
-    from stickslip.analysis.slips import detect_slips, slip_statistics
+def _md_answer(scene: Scene, choice: Choice, out: Path | None, **backend) -> dict:
+    """The ensemble run until the stopping rule is met (:func:`md_answers.answer`)."""
+    from stickslip.analysis.ensemble import pooled_event_values
     from stickslip.analysis.statistics import ccdf
 
     p = scene.physics()
-    md = registry.get("md")
-    with tempfile.TemporaryDirectory(prefix="stickslip-scene-") as tmp:
-        path = Path(out) if out is not None else Path(tmp) / "md.h5"
-        t_end = scene.t_end if scene.t_end is not None else MDParameters().t_end
-        run = md.run(p, NOISE, md.settings(scene.md), t_end=t_end, out=path)
-        stats = slip_statistics(run)
-        if scene.question == "dilation":
-            value, sem = stats["dilation_mean"], stats["dilation_sem"]
-            return {"value": value, "error": sem, "wall_s": run.wall_time_s}
-        drops = [e.deflection_max - e.deflection_min for e in detect_slips(run)[1:] if e.complete]
-        sizes, fraction = ccdf(drops)
-        return {
-            "value": {"drop": list(map(float, sizes)), "ccdf": list(map(float, fraction))},
-            "error": stats["deflection_drop_sem"],
-            "wall_s": run.wall_time_s,
+    settings = dict(choice.settings)
+    first = int(settings.pop("seed", 1))
+    seeds = tuple(range(first, first + int(settings.pop("seeds", DEFAULT_SEEDS))))
+    cache = settings.pop("cache", None)
+    settings.update(V0=p.V0, kappa=p.kappa, m=p.m)
+    folder = out if out is not None else MD_FOLDER / f"{scene.name}-{_key(scene, settings)}"
+    statistic = EVENT_STATISTIC[scene.question]
+    spread = _relative_spread(scene.question)
+    result = md_answers.answer(
+        scene.question,
+        choice.bound,
+        settings,
+        Path(folder),
+        t_segment=scene.run_length(),
+        seeds=seeds,
+        relative_std=spread,
+        cache=cache,
+        **backend,
+    )
+    runs = result.pop("pooled_runs")
+    result["folder"] = str(folder)
+    if scene.question == "drop_size_distribution":
+        sizes, fraction = ccdf(pooled_event_values(runs)[statistic])
+        result["distribution"] = {
+            "drop": list(map(float, sizes)),
+            "ccdf": list(map(float, fraction)),
         }
+    return result
+
+
+def _relative_spread(question: str) -> float:
+    """The statistic's relative spread over slips, as the MD trade study measured it (for
+    the planned number of events and the rule's coverage), else 0.5."""
+    name = "deflection_drop" if question == "drop_size_distribution" else question
+    with as_file(shipped_table(MD_RECORD)) as path:
+        record = json.loads(Path(path).read_text())
+    found = record.get("convergence", {}).get(name, {}).get("relative_std")
+    return float(found) if found and math.isfinite(found) else 0.5
+
+
+def _key(scene: Scene, settings: dict) -> str:
+    text = json.dumps({"question": scene.question, "settings": settings}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
 def load_table(path: str | Path | None = None) -> list[dict]:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -13,7 +14,7 @@ from stickslip.campaigns import registry
 from stickslip.cli.options import add_model_options, add_physics, model_settings, physics
 from stickslip.core.paper import NOISE_RATE
 from stickslip.core.resources import TRADE_FOLDER
-from stickslip.core.validation import ParameterError, one_of, raise_problems
+from stickslip.core.validation import ParameterError, in_range, one_of, raise_problems
 
 SWEPT_MODELS = registry.names(time_run=True)
 
@@ -128,7 +129,11 @@ def cmd_scene(args: argparse.Namespace) -> int:
 
     raise_problems([None if args.model is None else one_of("model", args.model, registry.names())])
     scene = read_scene(args.file)
-    rows = [] if scene.question in MD_QUESTIONS else load_table(args.table)
+    if args.seeds is not None:
+        raise_problems([in_range("seeds", args.seeds, 1, 10_000)])
+        scene = dataclasses.replace(scene, md={**scene.md, "seeds": args.seeds})
+    md = scene.question in MD_QUESTIONS or (args.model or scene.model) == "md"
+    rows = [] if md else load_table(args.table)
     choice = choose(scene, rows, args.model)
     report = {
         "scene": scene.name,
@@ -142,8 +147,18 @@ def cmd_scene(args: argparse.Namespace) -> int:
         "estimated_cost": choice.cost,
     }
     if not args.dry_run:
-        result = answer(scene, choice, md_out=Path(args.out) if args.out else None)
-        report.update(answer=result["value"], error=result["error"], wall_s=result["wall_s"])
+        say = (lambda text: None) if args.json else (lambda text: print(text, file=sys.stderr))
+        result = answer(
+            scene,
+            choice,
+            md_out=Path(args.out) if args.out else None,
+            jobs=args.jobs,
+            scheduler=args.scheduler,
+            workers=args.workers,
+            say=say,
+        )
+        report.update(answer=result.pop("value"), error=result.pop("error"))
+        report.update(result)
     if args.json:
         print(json.dumps(report, indent=2, default=lambda x: None if x != x else x))
         return 0
@@ -249,6 +264,15 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     s.add_argument(
         "--dry-run", action="store_true", help="say what would run, and why; run nothing"
     )
-    s.add_argument("--out", default=None, help="MD questions: keep the MD run file here")
+    s.add_argument(
+        "--out",
+        default=None,
+        help="MD: the folder of its runs (asked again, the answer reuses them; default "
+        "runs/scenes/NAME-KEY of the current folder)",
+    )
+    s.add_argument("--seeds", type=int, default=None, help="MD: independent packings (default 2)")
+    s.add_argument("--jobs", type=int, default=None, help="MD: seeds run at once (the cores)")
+    s.add_argument("--scheduler", default=None, help="MD: a Dask cluster, as in sweep")
+    s.add_argument("--workers", type=int, default=None, help="MD: --scheduler local workers")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=cmd_scene)

@@ -74,6 +74,9 @@ def _relaunch_argv(args: argparse.Namespace) -> list[str]:
 def cmd_md(args: argparse.Namespace) -> int:
     from stickslip.orchestrate.launch import Launch, check_run_file, resolve, run_to_file
 
+    if args.seeds is not None:
+        return _ensemble(args)
+
     problems = [in_range("np", args.np, 1, 256), in_range("threads", args.threads, 1, 256)]
     problems.append(in_range("restart_every", args.restart_every, 1, 1e12))
     if args.resume is not None and args.from_state is not None:
@@ -120,6 +123,40 @@ def cmd_md(args: argparse.Namespace) -> int:
             print(text, file=sys.stderr, flush=True)
 
     return run_to_file(p, saved, launch, say)
+
+
+def _ensemble(args: argparse.Namespace) -> int:
+    """``stickslip md --seeds N``: N packings (seeds seed .. seed + N - 1) run side by side
+    into the folder ``--out``, and their slips pooled."""
+    from stickslip.analysis.ensemble import pooled_statistics
+    from stickslip.campaigns.ensemble import EnsembleSpec, run_ensemble
+
+    problems = [in_range("seeds", args.seeds, 1, 10_000)]
+    for option in ("resume", "from_state"):
+        if getattr(args, option) is not None:
+            problems.append(
+                f"{option} with seeds = {args.seeds}: an ensemble resumes itself "
+                "(run the same command again)"
+            )
+    if args.out is None:
+        problems.append("out is missing: with --seeds, --out names the ensemble's folder")
+    raise_problems(problems)
+    given = given_parameters(args)
+    first = given.pop("seed", MDParameters().seed)
+    t_end = given.pop("t_end", MDParameters().t_end)
+    spec = EnsembleSpec(given, tuple(range(first, first + args.seeds)), t_end, cache=args.cache)
+    say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
+    members = run_ensemble(spec, Path(args.out), 1, jobs=args.jobs, say=say)
+    runs = [segments[0] for segments in members.values()]
+    pooled = pooled_statistics(runs)
+    record = {"seeds": list(spec.seeds), "t_end": t_end, "statistics": pooled}
+    from stickslip.core.atomic import write_text_atomic
+
+    write_text_atomic(Path(args.out) / "statistics.json", json.dumps(record, indent=1))
+    print(f"{'statistic':<20} {'mean':>11} {'sem':>10} {'n':>4}  per seed")
+    for name, s in pooled.items():
+        print(f"{name:<20} {s['mean']:>11.5g} {s['sem']:>10.3g} {s['n']:>4}  {s['n_per_run']}")
+    return 0
 
 
 def cmd_at_rest(args: argparse.Namespace) -> int:
@@ -192,6 +229,15 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         "state if complete): same packing, plate and spring, the spring's deflection carried "
         "over; other options (V0, t-end, ...) default to RUN.h5's",
     )
+    r.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run N packings (seeds --seed .. --seed + N - 1) side by side, --out their folder, "
+        "and print their slips' pooled statistics (run again, it reuses and resumes them)",
+    )
+    r.add_argument("--jobs", type=int, default=None, help="--seeds: runs at once (the cores)")
     r.add_argument("--quiet", action="store_true", help="no progress or summary line")
     r.set_defaults(func=cmd_md)
 

@@ -1,0 +1,164 @@
+"""MD answers to a tolerance: the cheapest knobs the MD trade table allows, independent seeds
+side by side, and a run that stops when the standard error of the statistic asked for meets
+the tolerance.
+
+The knobs (:func:`choose_knobs`): the time step (``dt_factor``) and the contact stiffness
+(``kn``) are each the cheapest setting of the MD trade table (``data/tradeoff/
+md_tradeoff.csv``) whose measured change of the statistic asked for, against the finest
+setting, is within one combined standard error of the two (the table cannot tell them
+apart); the grain count is the scene's (``[md] grains``, else the paper's 3000), since it
+changes the physics beyond the statistics (750 against 3000 grains: deflection drop +79 %).
+
+The run (:func:`answer`): ``seeds`` members (:mod:`stickslip.campaigns.ensemble`), each a
+chain of segments, are extended one segment per round; after each round the events of all
+members are pooled (:func:`stickslip.analysis.ensemble.pooled_statistics`) and the
+:class:`StoppingRule` is checked. Its measured coverage on synthetic sequences
+(:func:`coverage`, at the statistic's spread and the rounds' size) goes with the answer.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.analysis.slips import event_values
+from stickslip.campaigns.ensemble import EnsembleSpec, completed_segments, run_ensemble
+from stickslip.campaigns.stopping import StoppingRule, coverage
+from stickslip.core.validation import ParameterError
+from stickslip.orchestrate.parameters import MDParameters
+
+MAX_ROUNDS = 50
+EVENT_STATISTIC = {  # the scene's question: the per-event statistic whose mean answers it
+    "period": "period",
+    "slip_duration": "slip_duration",
+    "onset_stress_ratio": "onset_stress_ratio",
+    "deflection_drop": "deflection_drop",
+    "V_m": "v_max",
+    "dilation": "dilation",
+    "drop_size_distribution": "deflection_drop",
+}
+KNOB_SERIES = ("dt_factor", "kn")
+
+
+def observed_spread(runs: list, statistic: str) -> tuple[float, float]:
+    """The events' relative spread (std/|mean| over all runs) and their lag-one
+    autocorrelation within each run (averaged over the runs with three or more events,
+    clipped to [0, 0.9]): what :func:`coverage` is measured at."""
+    per_run = [
+        np.asarray([x for x in event_values(run)[statistic] if math.isfinite(x)]) for run in runs
+    ]
+    values = np.concatenate(per_run) if per_run else np.array([])
+    if values.size < 2 or values.mean() == 0:
+        return math.nan, 0.0
+    spread = float(values.std(ddof=1) / abs(values.mean()))
+    lags = [float(np.corrcoef(v[:-1], v[1:])[0, 1]) for v in per_run if v.size >= 3 and v.std() > 0]
+    lags = [x for x in lags if math.isfinite(x)]
+    return spread, float(np.clip(np.mean(lags), 0.0, 0.9)) if lags else 0.0
+
+
+def choose_knobs(rows: list[dict], question: str) -> tuple[dict, str]:
+    """The cheapest ``dt_factor`` and ``kn`` whose measured change of the statistic asked
+    for is within one combined standard error of the finest setting's (see the module doc);
+    returns them and the reason."""
+    name = question if question != "drop_size_distribution" else "deflection_drop"
+    mine = [r for r in rows if r["observable"] == name]
+    if not mine:
+        raise ParameterError([f"question = {question!r}: the MD trade table has no rows for it"])
+    chosen, why = {}, []
+    for knob in KNOB_SERIES:
+        series = [r for r in mine if r["knob"] == knob]
+        if not series:
+            continue
+        finest = next(r for r in series if r["rel_error"] == 0)
+        admissible = []
+        for r in series:
+            combined = math.hypot(r["sem"], finest["sem"])
+            if abs(r["value"] - finest["value"]) <= combined:
+                admissible.append(r)
+        best = min(admissible, key=lambda r: r["cost"])
+        chosen[knob] = best["knob_value"]
+        why.append(
+            f"{knob} = {best['knob_value']:g}: the cheapest of {len(series)} in the MD table "
+            f"within one combined standard error of {knob} = {finest['knob_value']:g} "
+            f"({best['cost'] / finest['cost']:.2f}x its cost)"
+        )
+    return chosen, "; ".join(why)
+
+
+def answer(
+    question: str,
+    tolerance: float,
+    settings: dict,
+    folder: Path,
+    *,
+    t_segment: float,
+    seeds: tuple[int, ...],
+    relative_std: float,
+    jobs: int | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    max_rounds: int = MAX_ROUNDS,
+    cache: str | None = None,
+    say: Callable[[str], None] = lambda text: None,
+) -> dict:
+    """Run the ensemble round by round until the rule is met; the answer.
+
+    ``settings`` are the MD parameters of every member (the plate's m, kappa, V0 among
+    them), ``relative_std`` the statistic's expected relative spread (for the planned number
+    of events and the coverage), ``folder`` where the members' segments go (an answer asked
+    again there reuses them), ``cache`` the packing cache.
+    """
+    statistic = EVENT_STATISTIC[question]
+    rule = StoppingRule(tolerance)
+    spec = EnsembleSpec(settings, tuple(seeds), t_segment, cache=cache)
+    planned = max(rule.min_events, math.ceil((relative_std / tolerance) ** 2))
+    say(f"{statistic}: about {planned} events for a standard error of {tolerance:g} |mean|")
+    start = time.perf_counter()
+    done = completed_segments(folder, spec.seeds)  # an answer asked again goes on from there
+    for rounds in range(max(1, done), max(max_rounds, done) + 1):
+        members = run_ensemble(
+            spec, folder, rounds, jobs=jobs, scheduler=scheduler, workers=workers, say=say
+        )
+        runs = [join_segments(segments) for segments in members.values()]
+        pooled = pooled_statistics(runs)[statistic]
+        say(
+            f"round {rounds}: {pooled['n']} events, {statistic} = {pooled['mean']:.5g} +- "
+            f"{pooled['sem']:.3g}"
+        )
+        if rule.met(pooled["mean"], pooled["sem"], pooled["n"]):
+            break
+    per_round = max(1, round(pooled["n"] / rounds))
+    spread, correlation = observed_spread(runs, statistic)
+    check = coverage(
+        rule,
+        relative_std=spread if math.isfinite(spread) and spread > 0 else relative_std,
+        per_round=per_round,
+        correlation=correlation,
+        trials=500,
+    )
+    p = MDParameters(**{k: v for k, v in settings.items() if v is not None})
+    return {
+        "statistic": statistic,
+        "value": pooled["mean"],
+        "error": pooled["sem"],
+        "n_events": pooled["n"],
+        "events_per_seed": pooled["n_per_run"],
+        "seeds": list(seeds),
+        "rounds": rounds,
+        "met": rule.met(pooled["mean"], pooled["sem"], pooled["n"]),
+        "rule": rule.text,
+        "coverage": check,
+        "grains": p.grains,
+        "dt": p.time_step,
+        "dt_factor": p.dt_factor,
+        "kn": p.kn,
+        "simulated_time_per_seed": rounds * t_segment,
+        "wall_s": time.perf_counter() - start,
+        "runs": [str(r) for r in sorted(Path(folder).glob("seed*/segment*.h5"))],
+        "pooled_runs": runs,
+    }
