@@ -1,4 +1,4 @@
-"""Grain trajectories of MD runs (``stickslip md --dump-every N``), read with MDAnalysis.
+"""Grain trajectories of MD runs (``stickslip md --dump-interval TIME``), read with MDAnalysis.
 
 The trajectory is the LAMMPS ``dump custom`` the shearing deck writes beside the run file
 (id, type, mass, radius, x, y, z, vx, vy, vz of every atom; types 1 grain, 2 bottom, 3 plate,
@@ -54,7 +54,7 @@ def open_trajectory(path: str | os.PathLike, time_step: float):
     Parameters
     ----------
     path : path
-        A trajectory written by ``stickslip md --dump-every N``.
+        A trajectory written by ``stickslip md --dump-interval TIME``.
     time_step : float
         The run's time step (its ``dt`` parameter). Units: sqrt(d_p/g).
 
@@ -82,7 +82,7 @@ def open_trajectory(path: str | os.PathLike, time_step: float):
         raise ParameterError(
             [
                 f"trajectory = {str(path)!r} lacks the radius or the velocities (vx vy vz): "
-                "write it with stickslip md --dump-every N"
+                "write it with stickslip md --dump-interval TIME"
             ]
         )
     return universe
