@@ -31,9 +31,10 @@ from stickslip.continuum.reduced import run_reduced
 from stickslip.continuum.sliding import leading_eigenvalue, stability_threshold, steady_sliding
 from stickslip.continuum.stepping import StepControl
 from stickslip.continuum.stuck_state import stuck_threshold
+from stickslip.core.paper import FIGURE_KAPPAS, FIGURE_NOISES, NOISE_STEP
 
 P = ContinuumParameters()
-NOISE = Noise.from_per_step(1e-6, 0.01)
+NOISE = Noise.paper()
 
 
 def _t_end(p: ContinuumParameters, n_cycles: int = 3) -> float:
@@ -147,14 +148,14 @@ def reduced() -> str:
 
 def noise() -> str:
     threshold = stuck_threshold(P)
-    xis = (1e-8, 1e-7, 1e-6, 1e-5, 1e-4)
+    xis = FIGURE_NOISES
     rows = []
     for xi in xis:
-        stats = slip_statistics(run_pde(P, Noise.from_per_step(xi, 0.01), t_end=_t_end(P, 2)))
+        stats = slip_statistics(run_pde(P, Noise.from_per_step(xi, NOISE_STEP), t_end=_t_end(P, 2)))
         rows.append(
             [
                 f"{xi:g}",
-                f"{xi / 0.01:g}",
+                f"{xi / NOISE_STEP:g}",
                 f"{stats['period_mean']:.3f}",
                 f"{stats['onset_stress_ratio_mean']:.4f}",
                 f"{stats['onset_stress_ratio_mean'] - threshold:+.4f}",
@@ -164,10 +165,10 @@ def noise() -> str:
         ["xi per step of 0.01", "rate", "period", "onset |sigma|/m", "onset - threshold"], rows
     )
     rows = []
-    for kappa in (2.7, 10.0, 20.0):
+    for kappa in FIGURE_KAPPAS:
         p = P.replace(V0=0.2, kappa=kappa)
         periods = [
-            slip_statistics(run_pde(p, Noise.from_per_step(xi, 0.01), t_end=300.0))["period_mean"]
+            slip_statistics(run_pde(p, Noise.from_per_step(xi, NOISE_STEP), t_end=300.0))["period_mean"]
             for xi in xis
         ]
         steps = -np.diff(periods)
@@ -207,7 +208,7 @@ def depth() -> str:
 
 def sliding() -> str:
     rows = []
-    for kappa in (2.7, 10.0, 20.0):
+    for kappa in FIGURE_KAPPAS:
         p = P.replace(kappa=kappa)
         V_c = stability_threshold(p)
         lam = leading_eigenvalue(p.replace(V0=0.2), steady_sliding(p.replace(V0=0.2)))
