@@ -167,10 +167,8 @@ def noise() -> str:
     rows = []
     for kappa in FIGURE_KAPPAS:
         p = P.replace(V0=0.2, kappa=kappa)
-        periods = [
-            slip_statistics(run_pde(p, Noise.from_per_step(xi, NOISE_STEP), t_end=300.0))["period_mean"]
-            for xi in xis
-        ]
+        runs = [run_pde(p, Noise.from_per_step(xi, NOISE_STEP), t_end=300.0) for xi in xis]
+        periods = [slip_statistics(run)["period_mean"] for run in runs]
         steps = -np.diff(periods)
         rows.append(
             [f"{kappa:g}", *(f"{v:.3f}" for v in periods), " / ".join(f"{d:.2f}" for d in steps)]
