@@ -1,0 +1,278 @@
+"""The calibration file: the continuum constants fitted on MD runs, as TOML.
+
+Layout (schema version 1)::
+
+    format = "stickslip-calibration"
+    schema_version = 1
+
+    [provenance]
+    package_version = "0.2.0"
+    git_commit = "..."
+    created = "2026-01-01T00:00:00+00:00"
+
+    [constants.rho_star]            # one table per constant of Eqs. 2-4
+    value = 0.6
+    standard_error = 0.004
+    fit = "fluid_branch"            # the fit it came from
+    reduced_chi2 = 1.1              # that fit's residual: reduced chi^2 ...
+    rms = 0.009                     # ... and root mean square (data units)
+    runs = ["runs/uniform_up_down.h5"]
+    note = ""
+
+    [derived.delta_c]               # optional: quantities derived from the constants
+    ...                             # (the same fields)
+
+The constants are those of :data:`CONSTANT_NAMES`, in the paper's units (lengths d_p, masses
+m_p, times sqrt(d_p/g)): rho_star, delta_star, A (Eq. 2's reaction), D (d_p^2) and eps
+(sqrt(d_p/g)) of Eq. 2, mu_f (m_p sqrt(g/d_p) per unit length) and q of Eq. 3. The text is
+written here (no TOML writer is needed) and read back with :mod:`tomllib`; the file is
+written atomically.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from stickslip.core.atomic import write_text_atomic
+from stickslip.core.runformat import git_commit, package_version
+from stickslip.core.validation import ParameterError
+
+FORMAT_NAME = "stickslip-calibration"
+SCHEMA_VERSION = 1
+CONSTANT_NAMES = ("rho_star", "delta_star", "A", "D", "eps", "mu_f", "q")
+"""The continuum parameters a calibration file may set (fields of ContinuumParameters)."""
+NUMBER_FIELDS = ("value", "standard_error", "reduced_chi2", "rms")
+
+
+@dataclass(frozen=True)
+class CalibratedConstant:
+    """One calibrated constant (or derived quantity) with its fit's residual and sources.
+
+    Attributes
+    ----------
+    name : str
+        The constant (one of :data:`CONSTANT_NAMES` for a constant).
+    value, standard_error : float
+        The estimate and its standard error, in the paper's units.
+    fit : str
+        Name of the fit it came from (e.g. "fluid_branch").
+    reduced_chi2, rms : float
+        That fit's reduced chi^2 and the root mean square of its residuals.
+    runs : tuple of str
+        The run files the fit used.
+    note : str
+        Free text (e.g. how the error was taken).
+    """
+
+    name: str
+    value: float
+    standard_error: float
+    fit: str
+    reduced_chi2: float
+    rms: float
+    runs: tuple[str, ...] = ()
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A calibration file's content: constants, derived quantities and provenance."""
+
+    constants: dict[str, CalibratedConstant]
+    derived: dict[str, CalibratedConstant] = field(default_factory=dict)
+    provenance: dict[str, str] = field(default_factory=dict)
+
+
+def _string(text: str) -> str:
+    """A TOML basic string."""
+    out = []
+    for ch in str(text):
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ch == "\n":
+            out.append("\\n")
+        elif ch == "\t":
+            out.append("\\t")
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def _number(x: float) -> str:
+    """A TOML float (repr is valid TOML, nan and inf included)."""
+    return repr(float(x))
+
+
+def _entry(table: str, c: CalibratedConstant) -> list[str]:
+    runs = ", ".join(_string(r) for r in c.runs)
+    return [
+        f"[{table}.{c.name}]",
+        f"value = {_number(c.value)}",
+        f"standard_error = {_number(c.standard_error)}",
+        f"fit = {_string(c.fit)}",
+        f"reduced_chi2 = {_number(c.reduced_chi2)}",
+        f"rms = {_number(c.rms)}",
+        f"runs = [{runs}]",
+        f"note = {_string(c.note)}",
+        "",
+    ]
+
+
+def calibration_text(
+    constants: list[CalibratedConstant] | tuple[CalibratedConstant, ...],
+    derived: list[CalibratedConstant] | tuple[CalibratedConstant, ...] = (),
+    provenance: dict[str, str] | None = None,
+) -> str:
+    """The TOML text of a calibration file (see the module docstring for the layout).
+
+    Raises
+    ------
+    ParameterError
+        A constant not of :data:`CONSTANT_NAMES`, a name given twice, a derived name that is
+        not a bare TOML key, or a value that is not a finite number.
+    """
+    problems = []
+    for c in constants:
+        if c.name not in CONSTANT_NAMES:
+            problems.append(f"constant {c.name!r} is not one of {', '.join(CONSTANT_NAMES)}")
+    for c in derived:
+        if not c.name or not all(ch.isalnum() or ch in "_-" for ch in c.name):
+            problems.append(f"derived {c.name!r}: valid names are letters, digits, _ and -")
+    for group in (constants, derived):
+        names = [c.name for c in group]
+        problems += [
+            f"{n!r} given {names.count(n)} times" for n in sorted(set(names)) if names.count(n) > 1
+        ]
+    for c in (*constants, *derived):
+        if not math.isfinite(float(c.value)):
+            problems.append(f"{c.name} value = {c.value!r} is not a finite number")
+    if problems:
+        raise ParameterError(problems)
+    prov = provenance if provenance is not None else _provenance()
+    lines = [
+        "# Continuum constants of Eqs. 2-4 calibrated on MD runs (stickslip).",
+        "# Units: lengths d_p, masses m_p, times sqrt(d_p/g).",
+        f"format = {_string(FORMAT_NAME)}",
+        f"schema_version = {SCHEMA_VERSION}",
+        "",
+        "[provenance]",
+        *(f"{key} = {_string(value)}" for key, value in prov.items()),
+        "",
+    ]
+    for c in constants:
+        lines += _entry("constants", c)
+    for c in derived:
+        lines += _entry("derived", c)
+    return "\n".join(lines)
+
+
+def _provenance() -> dict[str, str]:
+    return {
+        "package_version": package_version(),
+        "git_commit": git_commit(),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    }
+
+
+def write_calibration(
+    path: str | os.PathLike,
+    constants: list[CalibratedConstant] | tuple[CalibratedConstant, ...],
+    derived: list[CalibratedConstant] | tuple[CalibratedConstant, ...] = (),
+) -> Path:
+    """Write a calibration file atomically, stamped with version, commit and time.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`calibration_text`.
+    """
+    return write_text_atomic(Path(path), calibration_text(constants, derived))
+
+
+def _constant(path: Path, table: str, name: str, entry) -> CalibratedConstant:
+    where = f"{path}: {table}.{name}"
+    if not isinstance(entry, dict):
+        raise ParameterError([f"{where} is not a table"])
+    problems = []
+    numbers = {}
+    for key in NUMBER_FIELDS:
+        value = entry.get(key)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            problems.append(f"{where}.{key} = {value!r}; valid: a number")
+        else:
+            numbers[key] = float(value)
+    if "value" in numbers and not math.isfinite(numbers["value"]):
+        problems.append(f"{where}.value = {numbers['value']!r}; valid: a finite number")
+    runs = entry.get("runs", [])
+    if not isinstance(runs, list) or not all(isinstance(r, str) for r in runs):
+        problems.append(f"{where}.runs = {runs!r}; valid: a list of file names")
+    for key in ("fit", "note"):
+        if not isinstance(entry.get(key, ""), str):
+            problems.append(f"{where}.{key} = {entry[key]!r}; valid: a string")
+    if problems:
+        raise ParameterError(problems)
+    return CalibratedConstant(
+        name=name,
+        fit=entry.get("fit", ""),
+        runs=tuple(runs),
+        note=entry.get("note", ""),
+        **numbers,
+    )
+
+
+def read_calibration(path: str | os.PathLike) -> Calibration:
+    """Read a calibration file, checking its format and every entry.
+
+    Raises
+    ------
+    ParameterError
+        One line per problem, each naming the file: missing, not TOML, another format or
+        version, an unknown constant, or an entry without a numeric value.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ParameterError([f"{path}: no such calibration file"]) from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ParameterError([f"{path}: cannot be read ({' '.join(str(err).split())})"]) from None
+    except tomllib.TOMLDecodeError as err:
+        raise ParameterError([f"{path}: not valid TOML ({' '.join(str(err).split())})"]) from None
+    if data.get("format") != FORMAT_NAME:
+        raise ParameterError([f"{path}: format = {data.get('format')!r}; valid: {FORMAT_NAME!r}"])
+    if data.get("schema_version") != SCHEMA_VERSION:
+        raise ParameterError(
+            [f"{path}: schema_version = {data.get('schema_version')!r}; valid: {SCHEMA_VERSION}"]
+        )
+    tables = {key: data.get(key, {}) for key in ("constants", "derived", "provenance")}
+    bad = [f"{path}: {key} is not a table" for key, t in tables.items() if not isinstance(t, dict)]
+    unknown = [
+        f"{path}: unknown constant {name!r}; valid: {', '.join(CONSTANT_NAMES)}"
+        for name in (tables["constants"] if isinstance(tables["constants"], dict) else {})
+        if name not in CONSTANT_NAMES
+    ]
+    if bad or unknown:
+        raise ParameterError(bad + unknown)
+    return Calibration(
+        constants={n: _constant(path, "constants", n, e) for n, e in tables["constants"].items()},
+        derived={n: _constant(path, "derived", n, e) for n, e in tables["derived"].items()},
+        provenance={k: str(v) for k, v in tables["provenance"].items()},
+    )
+
+
+def read_constants(path: str | os.PathLike) -> dict[str, float]:
+    """The calibrated constants as name -> value, for ``ContinuumParameters(**...)``.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`read_calibration`.
+    """
+    return {name: c.value for name, c in read_calibration(path).constants.items()}
