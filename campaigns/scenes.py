@@ -82,9 +82,11 @@ class Scene:
     md: dict = field(default_factory=dict)
     name: str = ""
     model: str | None = None
+    constants: dict = field(default_factory=dict)
 
     def physics(self) -> ContinuumParameters:
-        return ContinuumParameters(**self.parameters)
+        """The scene's parameters over ``constants`` (a calibration's) over the paper's."""
+        return ContinuumParameters(**{**self.constants, **self.parameters})
 
     def run_length(self) -> float:
         """``t_end``, or :func:`stickslip.campaigns.tradeoff.stick_slip_t_end` of the physics."""

@@ -11,7 +11,14 @@ import sys
 from pathlib import Path
 
 from stickslip.campaigns import registry
-from stickslip.cli.options import add_model_options, add_physics, model_settings, physics
+from stickslip.cli.options import (
+    add_model_options,
+    add_params,
+    add_physics,
+    calibrated,
+    model_settings,
+    physics,
+)
 from stickslip.core.paper import NOISE_RATE
 from stickslip.core.resources import TRADE_FOLDER
 from stickslip.core.validation import ParameterError, in_range, one_of, raise_problems
@@ -129,6 +136,9 @@ def cmd_scene(args: argparse.Namespace) -> int:
 
     raise_problems([None if args.model is None else one_of("model", args.model, registry.names())])
     scene = read_scene(args.file)
+    if args.params is not None:
+        scene = dataclasses.replace(scene, constants=calibrated(args))
+        scene.physics()  # the constants' own ranges
     if args.seeds is not None:
         raise_problems([in_range("seeds", args.seeds, 1, 10_000)])
         scene = dataclasses.replace(scene, md={**scene.md, "seeds": args.seeds})
@@ -275,4 +285,5 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--scheduler", default=None, help="MD: a Dask cluster, as in sweep")
     s.add_argument("--workers", type=int, default=None, help="MD: --scheduler local workers")
     s.add_argument("--json", action="store_true", help="print one JSON object")
+    add_params(s)
     s.set_defaults(func=cmd_scene)

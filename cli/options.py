@@ -34,7 +34,7 @@ PHYSICS = {
 
 def add_physics(parser: argparse.ArgumentParser, leave_out: tuple[str, ...] = ()) -> None:
     defaults = ContinuumParameters()
-    group = parser.add_argument_group("physics (defaults: the paper's)")
+    group = parser.add_argument_group("physics (defaults: the paper's, or --params FILE's)")
     for option, (attr, text) in PHYSICS.items():
         if attr in leave_out:
             continue
@@ -42,14 +42,40 @@ def add_physics(parser: argparse.ArgumentParser, leave_out: tuple[str, ...] = ()
             option,
             dest=attr,
             type=float,
-            default=getattr(defaults, attr),
+            default=None,
             help=f"{text} (default {getattr(defaults, attr):g})",
         )
+    add_params(group)
+
+
+def add_params(group) -> None:
+    group.add_argument(
+        "--params",
+        default=None,
+        metavar="FILE",
+        help="a calibration file (stickslip calibrate): its constants replace the paper's; "
+        "options given here win over both",
+    )
+
+
+def calibrated(args: argparse.Namespace) -> dict:
+    """The constants of ``--params FILE`` (none without it)."""
+    if getattr(args, "params", None) is None:
+        return {}
+    from stickslip.core.calibration_file import read_constants
+
+    return read_constants(args.params)
 
 
 def physics(args: argparse.Namespace, leave_out: tuple[str, ...] = ()) -> dict:
-    """The physics options given (all of them, at their defaults where not given)."""
-    return {attr: getattr(args, attr) for attr, _ in PHYSICS.values() if attr not in leave_out}
+    """The physics: the paper's values, under ``--params FILE``'s constants, under the
+    options given."""
+    defaults = ContinuumParameters().as_dict()
+    found = {**defaults, **calibrated(args)}
+    for attr, _ in PHYSICS.values():
+        if getattr(args, attr, None) is not None:
+            found[attr] = getattr(args, attr)
+    return {attr: value for attr, value in found.items() if attr not in leave_out}
 
 
 def add_model_options(parser: argparse.ArgumentParser, models: tuple[str, ...]) -> None:

@@ -1,0 +1,137 @@
+"""The cross-check of the theory against our MD: each stick-slip statistic at each scene for
+the MD (mean +- standard error over its slips, pooled over seeds), the PDE with the paper's
+constants, the PDE with calibrated constants and the reduced model with calibrated
+constants, each difference to the MD also in combined standard errors; and the V0 above
+which each slides steadily.
+
+The MD comes from ensemble folders (:mod:`stickslip.campaigns.ensemble`: ``stickslip md
+--seeds``, or an MD scene's folder), one per scene, and from an MD V0 sweep for the sliding
+threshold; the continuum models run here, long enough for ``slips`` slips after the first,
+their standard errors from their own slips (the noise makes them scatter a little).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from stickslip.analysis import load_run
+from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.campaigns import registry
+from stickslip.campaigns.ensemble import member_runs
+from stickslip.campaigns.tradeoff import stick_slip_t_end
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.core.paper import NOISE_RATE
+from stickslip.core.sweeptable import read_table
+
+OBSERVABLES = {  # the table's name: the per-event statistic
+    "period": "period",
+    "onset_stress_ratio": "onset_stress_ratio",
+    "slip_duration": "slip_duration",
+    "deflection_drop": "deflection_drop",
+    "deflection_after_slip": "deflection_min",
+    "V_m": "v_max",
+}
+COLUMNS = ("md", "pde (paper)", "pde (calibrated)", "reduced (calibrated)")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A mean over events with its standard error and the number of events."""
+
+    mean: float
+    sem: float
+    n: int
+
+
+def md_estimates(folder: Path) -> dict[str, Estimate]:
+    """The MD's pooled statistics from an ensemble folder (every seed's segments joined)."""
+    seeds = sorted(int(p.name.removeprefix("seed")) for p in Path(folder).glob("seed*"))
+    runs = [join_segments(member_runs(Path(folder), seed)) for seed in seeds]
+    runs = [run for run in runs if len(run.series.t)]
+    pooled = pooled_statistics(runs)
+    return {
+        name: Estimate(pooled[key]["mean"], pooled[key]["sem"], pooled[key]["n"])
+        for name, key in OBSERVABLES.items()
+    }
+
+
+def model_estimates(model: str, p: ContinuumParameters, slips: int = 8) -> dict[str, Estimate]:
+    """A continuum model's statistics over ``slips`` slips after the first (from rest, the
+    paper's noise)."""
+    entry = registry.get(model)
+    t_end = stick_slip_t_end(p) * (1 + max(slips - 2, 0) / 3)
+    run = entry.run(p, Noise(rate=NOISE_RATE), entry.settings(), t_end=t_end)
+    pooled = pooled_statistics([run])
+    return {
+        name: Estimate(pooled[key]["mean"], pooled[key]["sem"], pooled[key]["n"])
+        for name, key in OBSERVABLES.items()
+    }
+
+
+def z_score(model: Estimate, md: Estimate) -> float:
+    """(model - MD) in combined standard errors (the model's own error counted where
+    finite)."""
+    model_sem = model.sem if math.isfinite(model.sem) else 0.0
+    combined = math.hypot(md.sem, model_sem)
+    if not (math.isfinite(combined) and combined > 0):
+        return math.nan
+    return (model.mean - md.mean) / combined
+
+
+def md_sliding_threshold(sweep_folder: Path) -> dict:
+    """From an MD V0 sweep (``stickslip sweep --model md``): the lowest V0 of each direction
+    at which the MD slides (its regime "sliding"), and the window where the up branch still
+    stick-slips while the down branch slides (both coexist)."""
+    rows = read_table(Path(sweep_folder) / "sweep.csv")
+    out = {}
+    for direction in ("up", "down"):
+        mine = sorted((r for r in rows if r["direction"] == direction), key=lambda r: r["V0"])
+        sliding = [r["V0"] for r in mine if r["regime"] == "sliding"]
+        out[direction] = min(sliding) if sliding else math.nan
+    out["coexistence"] = (out["down"], out["up"]) if out["down"] < out["up"] else None
+    return out
+
+
+def crosscheck(
+    md_folders: Mapping[tuple[float, float], Path],
+    calibrated: Mapping[str, float] | None = None,
+    *,
+    slips: int = 8,
+    say: Callable[[str], None] = lambda text: None,
+) -> list[dict]:
+    """The table's rows: one per (scene, observable), the four columns' estimates and each
+    model's z against the MD. ``calibrated`` holds the calibrated constants
+    (ContinuumParameters fields); without it the calibrated columns are left out."""
+    rows = []
+    for (V0, kappa), folder in md_folders.items():
+        say(f"scene V0 = {V0:g}, kappa = {kappa:g}")
+        paper = ContinuumParameters(V0=V0, kappa=kappa)
+        columns = {"md": md_estimates(folder), "pde (paper)": model_estimates("pde", paper, slips)}
+        if calibrated:
+            p = paper.replace(**calibrated)
+            columns["pde (calibrated)"] = model_estimates("pde", p, slips)
+            columns["reduced (calibrated)"] = model_estimates("reduced", p, slips)
+        for name in OBSERVABLES:
+            md = columns["md"][name]
+            row = {"V0": V0, "kappa": kappa, "observable": name}
+            for column, estimates in columns.items():
+                e = estimates[name]
+                row[column] = {"mean": e.mean, "sem": e.sem, "n": e.n}
+                if column != "md":
+                    row[column]["z"] = z_score(e, md)
+            rows.append(row)
+    return rows
+
+
+def source_runs(md_folders: Mapping[tuple[float, float], Path]) -> list[str]:
+    """The MD run files behind the table (for its provenance)."""
+    return sorted(str(p) for f in md_folders.values() for p in Path(f).glob("seed*/segment*.h5"))
+
+
+def md_parameters_of(folder: Path) -> dict:
+    """The MD parameters of an ensemble folder's first segment (grains, dt, kn, ...)."""
+    first = next(iter(sorted(Path(folder).glob("seed*/segment000.h5"))))
+    return load_run(first).parameters
