@@ -1,0 +1,99 @@
+"""MD stick-slip statistics at the paper's size with at least ``--slips`` slips per scene, for
+the cross-check of the theory against our MD.
+
+Each scene (V0, kappa) is an ensemble of ``--seeds`` packings run side by side
+(:mod:`stickslip.campaigns.ensemble`), extended one segment per round until the seeds
+together hold ``--slips`` complete slips after each seed's first (the preloaded spring's
+jump); everything is resumable (run the same command again: finished segments are read,
+stopped ones resumed). The pooled statistics of every scene go to ``OUT/statistics.json``
+with the MD parameters, the events per seed, the rounds and the wall time.
+
+    python studies/md_statistics.py --runs runs/md_statistics --out data/md_statistics
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.campaigns.ensemble import EnsembleSpec, run_ensemble
+from stickslip.core.atomic import write_text_atomic
+from stickslip.core.runformat import git_commit
+
+# (V0, kappa): segment length, about four of the periods seen at 3000 grains (data/md)
+SCENES = {
+    (0.01, 2.7): 350.0,
+    (0.03, 2.7): 150.0,
+    (0.1, 2.7): 100.0,
+    (0.01, 10.0): 120.0,
+}
+PAPER_SIZE = {"grains": 3000, "Lx": 100.0, "m": 20.0, "preload": 0.25}
+
+
+def scene_folder(runs: Path, V0: float, kappa: float) -> Path:
+    return runs / f"V{V0:g}_kappa{kappa:g}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=Path("runs") / "md_statistics")
+    parser.add_argument("--out", type=Path, default=Path("data") / "md_statistics")
+    parser.add_argument("--slips", type=int, default=20, help="least slips per scene")
+    parser.add_argument("--seeds", type=int, default=2, help="packings per scene")
+    parser.add_argument("--dt-factor", type=float, default=35.0, help="dt = t_c/dt-factor")
+    parser.add_argument("--max-rounds", type=int, default=20)
+    parser.add_argument("--scene", default=None, help="only this scene, V0,kappa")
+    parser.add_argument("--cache", default=None, help="packing cache")
+    args = parser.parse_args(argv)
+    scenes = SCENES
+    if args.scene:
+        V0, kappa = (float(x) for x in args.scene.split(","))
+        scenes = {(V0, kappa): SCENES[(V0, kappa)]}
+    say = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
+    results = {}
+    record_path = args.out / "statistics.json"
+    if record_path.exists():
+        results = json.loads(record_path.read_text())["scenes"]
+    for (V0, kappa), t_segment in scenes.items():
+        settings = {**PAPER_SIZE, "V0": V0, "kappa": kappa, "dt_factor": args.dt_factor}
+        spec = EnsembleSpec(settings, tuple(range(1, args.seeds + 1)), t_segment, args.cache)
+        folder = scene_folder(args.runs, V0, kappa)
+        start = time.perf_counter()
+        for rounds in range(1, args.max_rounds + 1):
+            members = run_ensemble(spec, folder, rounds, say=say)
+            runs = [join_segments(segments) for segments in members.values()]
+            pooled = pooled_statistics(runs)
+            slips = pooled["slip_duration"]["n"]
+            say(f"V0 = {V0:g}, kappa = {kappa:g}: round {rounds}, {slips} slips")
+            if slips >= args.slips:
+                break
+        results[f"V0={V0:g} kappa={kappa:g}"] = {
+            "V0": V0,
+            "kappa": kappa,
+            "settings": settings,
+            "seeds": list(spec.seeds),
+            "t_segment": t_segment,
+            "rounds": rounds,
+            "simulated_time_per_seed": rounds * t_segment,
+            "wall_s_this_call": time.perf_counter() - start,
+            "md_wall_s": sum(run.wall_time_s for run in runs),
+            "dt": runs[0].parameters["dt"],
+            "statistics": pooled,
+            "folder": str(folder),
+        }
+        args.out.mkdir(parents=True, exist_ok=True)
+        record = {
+            "command": " ".join(["python", "studies/md_statistics.py", *(argv or sys.argv[1:])]),
+            "git_commit": git_commit(),
+            "scenes": results,
+        }
+        write_text_atomic(record_path, json.dumps(record, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
