@@ -3,7 +3,8 @@
 One module per command group, each thin (parse, call the library, print):
 :mod:`~stickslip.cli.continuum` (constants, continuum, sliding), :mod:`~stickslip.cli.md`
 (deck, md, at-rest), :mod:`~stickslip.cli.analysis` (analyze, compare, report),
-:mod:`~stickslip.cli.campaigns` (sweep, figures, tradeoff, scene). Every parameter is
+:mod:`~stickslip.cli.campaigns` (sweep, figures, tradeoff, scene), :mod:`~stickslip.cli.calibrate`
+(calibrate). Every parameter is
 checked before any work starts; a bad one ends the command with exit status 2 and a
 one-line message per problem naming the parameter, its value and its valid range.
 """
@@ -18,7 +19,7 @@ from stickslip.core.validation import ParameterError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from stickslip.cli import analysis, campaigns, continuum, md
+    from stickslip.cli import analysis, calibrate, campaigns, continuum, md
 
     parser = argparse.ArgumentParser(
         prog="stickslip",
@@ -26,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
         "plate: continuum theory, reduced model, MD, and their comparison.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    for group in (continuum, analysis, campaigns, md):
+    for group in (continuum, analysis, campaigns, calibrate, md):
         group.add_subcommands(sub)
     return parser
 
