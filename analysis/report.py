@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 from stickslip.analysis import load_run
+from stickslip.analysis.crosscheck import html_table, read_record
 from stickslip.analysis.slips import slip_statistics
 from stickslip.continuum.analytic import front_constants
 from stickslip.continuum.parameters import ContinuumParameters
@@ -198,6 +199,16 @@ def write_report(folder: str | Path, captions: dict[str, str] | None = None) -> 
             + "</tr>"
         )
     parts.append("</table>")
+    if (folder / "crosscheck.json").exists():  # stickslip crosscheck --out DIR
+        record = read_record(folder / "crosscheck.json")
+        parts.append("<h2>The theory against our MD</h2>")
+        parts.append(
+            "<p>Each statistic's mean +- standard error over the slips (their number), and "
+            "each model's difference to the MD in combined standard errors (z).</p>"
+        )
+        parts.append(html_table(record))
+        if (folder / "crosscheck.png").exists():
+            parts.append("<img src='crosscheck.png' style='max-width:100%'>")
     for name in ("md_V0.01", "md_V0.1"):
         if (folder / "runs" / f"{name}.h5").exists():
             run = load_run(folder / "runs" / f"{name}.h5")

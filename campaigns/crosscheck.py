@@ -17,6 +17,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from stickslip.analysis import load_run
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.campaigns import registry
@@ -62,7 +64,7 @@ def model_estimates(model: str, p: ContinuumParameters, slips: int = 8) -> dict[
     """A continuum model's statistics over ``slips`` slips after the first (from rest, the
     paper's noise)."""
     entry = registry.get(model)
-    t_end = stick_slip_t_end(p) * (1 + max(slips - 2, 0) / 3)
+    t_end = stick_slip_t_end(p, 2 * slips)  # its period estimate runs short at large V0
     run = entry.run(p, Noise(rate=NOISE_RATE), entry.settings(), t_end=t_end)
     pooled = pooled_statistics([run])
     return {
@@ -124,6 +126,45 @@ def crosscheck(
                     row[column]["z"] = z_score(e, md)
             rows.append(row)
     return rows
+
+
+def model_sliding_threshold(model: str, p: ContinuumParameters) -> float:
+    """The V0 above which a continuum model slides steadily: for the PDE the linear
+    stability threshold of its steady sliding (:func:`stickslip.continuum.sliding.
+    stability_threshold`), for the reduced model the lowest V0 of a log-spaced scan (24
+    points in [0.01, 1], each from rest) at which it slides; nan if neither end of the
+    range decides."""
+    from stickslip.analysis.slips import slip_statistics
+    from stickslip.campaigns.sweep import point_duration
+    from stickslip.continuum.sliding import SlidingSolveError, stability_threshold
+
+    if model == "pde":
+        try:
+            with np.errstate(all="ignore"):  # a failing Newton iteration says so itself
+                return stability_threshold(p)
+        except (ValueError, SlidingSolveError):  # no sign change, or no steady state found
+            return math.nan
+    entry = registry.get(model)
+    for V0 in np.geomspace(0.01, 1.0, 24):
+        q = p.replace(V0=float(V0))
+        run = entry.run(q, Noise(rate=NOISE_RATE), entry.settings(), t_end=point_duration(q))
+        if slip_statistics(run)["regime"] == "sliding":
+            return float(V0)
+    return math.nan
+
+
+def thresholds(
+    sweep_folder: Path | None, calibrated: Mapping[str, float] | None, kappa: float = 2.7
+) -> dict:
+    """The sliding thresholds of the four columns at ``kappa``."""
+    paper = ContinuumParameters(kappa=kappa)
+    out = {"md": md_sliding_threshold(sweep_folder) if sweep_folder else None}
+    out["pde (paper)"] = model_sliding_threshold("pde", paper)
+    if calibrated:
+        p = paper.replace(**calibrated)
+        out["pde (calibrated)"] = model_sliding_threshold("pde", p)
+        out["reduced (calibrated)"] = model_sliding_threshold("reduced", p)
+    return out
 
 
 def source_runs(md_folders: Mapping[tuple[float, float], Path]) -> list[str]:

@@ -53,15 +53,15 @@ SLIDING_OBSERVABLE = "sliding_stress_ratio"
 FINE_RTOL = 1e-6
 
 
-def stick_slip_t_end(p: ContinuumParameters) -> float:
-    """A run long enough for the first slip and two more (the statistics leave the first
-    out): 1.1 (t_1 + 2 T) with the first onset t_1 = 0.37 m/(kappa V0) (the spring loaded
-    to |sigma|/m = 0.37 from rest) and the period T = 0.14 m/(kappa V0) + 1.2 pi
-    sqrt(m/kappa) (reloading a drop of 0.14 m/kappa, plus the slip): 552 at the paper's
-    parameters and V0 = 0.01."""
+def stick_slip_t_end(p: ContinuumParameters, slips: int = 2) -> float:
+    """A run long enough for the first slip and ``slips`` more (the statistics leave the
+    first out): 1.1 (t_1 + slips T) with the first onset t_1 = 0.37 m/(kappa V0) (the
+    spring loaded to |sigma|/m = 0.37 from rest) and the period T = 0.14 m/(kappa V0) +
+    1.2 pi sqrt(m/kappa) (reloading a drop of 0.14 m/kappa, plus the slip): 552 at the
+    paper's parameters, V0 = 0.01 and two slips."""
     load = p.m / (p.kappa * p.V0)
     period = 0.14 * load + 1.2 * math.pi * math.sqrt(p.m / p.kappa)
-    return 1.1 * (0.37 * load + 2.0 * period)
+    return 1.1 * (0.37 * load + slips * period)
 
 
 @dataclass(frozen=True)

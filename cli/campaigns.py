@@ -178,8 +178,65 @@ def cmd_scene(args: argparse.Namespace) -> int:
     return 0
 
 
+def _md_folders(pairs: list[str]) -> dict:
+    """``["0.01,2.7=DIR", ...]`` as ``{(0.01, 2.7): Path(DIR)}``."""
+    found, problems = {}, []
+    for pair in pairs:
+        scene, _, folder = pair.partition("=")
+        try:
+            V0, kappa = (float(x) for x in scene.split(","))
+        except ValueError:
+            problems.append(f"md = {pair!r} is not V0,KAPPA=FOLDER")
+            continue
+        if not Path(folder).is_dir():
+            problems.append(f"md = {pair!r}: {folder!r} is not a folder")
+        found[(V0, kappa)] = Path(folder)
+    raise_problems(problems)
+    return found
+
+
+def cmd_crosscheck(args: argparse.Namespace) -> int:
+    from stickslip.analysis.crosscheck import markdown_table
+    from stickslip.analysis.figures.crosscheck import crosscheck_figure
+    from stickslip.campaigns import crosscheck
+    from stickslip.core.atomic import write_text_atomic
+    from stickslip.core.runformat import git_commit
+
+    folders = _md_folders(args.md)
+    if args.md_sweep is not None and not (Path(args.md_sweep) / "sweep.csv").is_file():
+        raise ParameterError([f"md_sweep = {args.md_sweep!r} holds no sweep.csv"])
+    constants = calibrated(args)
+    say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
+    rows = crosscheck.crosscheck(folders, constants or None, slips=args.slips, say=say)
+    kappas = sorted({kappa for _, kappa in folders})
+    sweep = Path(args.md_sweep) if args.md_sweep else None
+    record = {
+        "rows": rows,
+        "thresholds": {
+            f"{k:g}": crosscheck.thresholds(sweep if k == 2.7 else None, constants or None, k)
+            for k in kappas
+        },
+        "md_parameters": {
+            f"V0={v:g} kappa={k:g}": crosscheck.md_parameters_of(f) for (v, k), f in folders.items()
+        },
+        "md_runs": crosscheck.source_runs(folders),
+        "calibration": args.params,
+        "calibrated_constants": constants,
+        "command": " ".join(["stickslip", *sys.argv[1:]]),
+        "git_commit": git_commit(),
+    }
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "crosscheck.json", json.dumps(record, indent=1, default=float))
+    table = markdown_table(record)
+    write_text_atomic(out / "crosscheck.md", table + "\n")
+    crosscheck_figure(record, out / "crosscheck")
+    print(table)
+    return 0
+
+
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
-    """Add ``sweep``, ``figures``, ``tradeoff`` and ``scene``."""
+    """Add ``sweep``, ``figures``, ``tradeoff``, ``scene`` and ``crosscheck``."""
     w = sub.add_parser("sweep", help="V0 sweep with continuation, both directions, resumable")
     w.add_argument(
         "--model", default="reduced", help=f"{', '.join(SWEPT_MODELS)} (default reduced)"
@@ -287,3 +344,22 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--json", action="store_true", help="print one JSON object")
     add_params(s)
     s.set_defaults(func=cmd_scene)
+
+    x = sub.add_parser(
+        "crosscheck",
+        help="the MD's slip statistics against the PDE (paper's and calibrated constants) and "
+        "the reduced model, in standard errors",
+    )
+    x.add_argument(
+        "--md",
+        nargs="+",
+        required=True,
+        metavar="V0,KAPPA=FOLDER",
+        help="an MD ensemble folder per scene (stickslip md --seeds, or an MD scene's --out)",
+    )
+    x.add_argument("--md-sweep", default=None, help="an MD V0 sweep folder (the MD's threshold)")
+    x.add_argument("--slips", type=int, default=8, help="continuum slips per scene (default 8)")
+    x.add_argument("--out", required=True, help="folder for crosscheck.json, .md and the figure")
+    x.add_argument("--quiet", action="store_true", help="no progress")
+    add_params(x)
+    x.set_defaults(func=cmd_crosscheck)

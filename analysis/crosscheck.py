@@ -1,0 +1,68 @@
+"""The cross-check table of the theory against the MD (made by
+:mod:`stickslip.campaigns.crosscheck`, stored as ``crosscheck.json``), as Markdown and HTML:
+each statistic at each scene for every column, mean +- standard error (number of slips),
+and each model's difference to the MD in combined standard errors."""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+
+COLUMNS = ("md", "pde (paper)", "pde (calibrated)", "reduced (calibrated)")
+
+
+def read_record(path: str | Path) -> dict:
+    return json.loads(Path(path).read_text())
+
+
+def _cell(entry: dict | None, md: bool) -> str:
+    if not entry or not math.isfinite(entry.get("mean", math.nan)):
+        return "-"
+    sem = entry.get("sem", math.nan)
+    text = f"{entry['mean']:.4g}"
+    if math.isfinite(sem):
+        text += f" +- {sem:.2g}"
+    text += f" ({entry.get('n', 0)})"
+    if not md and math.isfinite(entry.get("z", math.nan)):
+        text += f", z = {entry['z']:+.1f}"
+    return text
+
+
+def rows_as_cells(record: dict) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the table (the columns present in the record)."""
+    present = [c for c in COLUMNS if any(c in r for r in record["rows"])]
+    header = ["V0", "kappa", "statistic", *present]
+    rows = []
+    for r in record["rows"]:
+        cells = [f"{r['V0']:g}", f"{r['kappa']:g}", r["observable"]]
+        cells += [_cell(r.get(c), c == "md") for c in present]
+        rows.append(cells)
+    for kappa, found in record.get("thresholds", {}).items():
+        cells = ["-", kappa, "sliding above V0"]
+        for c in present:
+            value = found.get(c)
+            if isinstance(value, dict):  # the MD's sweep: up and down branches
+                up, down = value.get("up"), value.get("down")
+                cells.append(f"up {up:.3g}, down {down:.3g}")
+            else:
+                cells.append("-" if value is None or not math.isfinite(value) else f"{value:.3g}")
+        rows.append(cells)
+    return header, rows
+
+
+def markdown_table(record: dict) -> str:
+    header, rows = rows_as_cells(record)
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cells) + " |" for cells in rows]
+    return "\n".join(lines)
+
+
+def html_table(record: dict) -> str:
+    header, rows = rows_as_cells(record)
+    parts = ["<table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in header) + "</tr>"]
+    for cells in rows:
+        parts.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+    parts.append("</table>")
+    return "\n".join(parts)

@@ -1,0 +1,52 @@
+"""The cross-check as a figure: one panel per statistic, the scenes along x, the MD's mean
+with its standard error and each model's value beside it."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from stickslip.analysis.crosscheck import COLUMNS  # noqa: E402
+
+MARKERS = {"md": "o", "pde (paper)": "s", "pde (calibrated)": "D", "reduced (calibrated)": "^"}
+
+
+def crosscheck_figure(record: dict, path: str | Path) -> list[Path]:
+    """Draw the record's table (``crosscheck.json``) to ``path`` (.png and .pdf)."""
+    rows = record["rows"]
+    observables = list(dict.fromkeys(r["observable"] for r in rows))
+    scenes = list(dict.fromkeys((r["V0"], r["kappa"]) for r in rows))
+    fig, axes = plt.subplots(2, math.ceil(len(observables) / 2), figsize=(12, 6.5), squeeze=False)
+    for ax, name in zip(axes.flat, observables, strict=False):
+        mine = {(r["V0"], r["kappa"]): r for r in rows if r["observable"] == name}
+        for k, column in enumerate(c for c in COLUMNS if any(c in r for r in rows)):
+            xs, ys, es = [], [], []
+            for i, scene in enumerate(scenes):
+                entry = mine.get(scene, {}).get(column)
+                if entry and math.isfinite(entry["mean"]):
+                    xs.append(i + 0.12 * (k - 1.5))
+                    ys.append(entry["mean"])
+                    es.append(entry["sem"] if math.isfinite(entry["sem"]) else 0.0)
+            ax.errorbar(xs, ys, yerr=es, fmt=MARKERS[column], capsize=3, label=column)
+        ax.set_xticks(range(len(scenes)))
+        ax.set_xlim(-0.5, len(scenes) - 0.5)
+        ax.set_xticklabels([f"V0 {v:g}\nkappa {k:g}" for v, k in scenes], fontsize=8)
+        ax.set_title(name.replace("_", " "))
+    for ax in list(axes.flat)[len(observables) :]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle("MD (mean +- standard error over its slips) against the continuum models")
+    fig.tight_layout()
+    path = Path(path)
+    written = []
+    for suffix in (".png", ".pdf"):
+        target = path.with_suffix(suffix)
+        fig.savefig(target, dpi=120)
+        written.append(target)
+    plt.close(fig)
+    return written

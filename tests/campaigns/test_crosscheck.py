@@ -1,0 +1,69 @@
+"""The cross-check table (campaigns/crosscheck.py, analysis/crosscheck.py): the MD's pooled
+statistics from ensemble folders against the continuum models, differences in combined
+standard errors, the sliding thresholds, and the table in the report."""
+
+import json
+import math
+
+import pytest
+
+from stickslip.analysis.crosscheck import html_table, markdown_table
+from stickslip.campaigns import crosscheck
+from stickslip.cli import main
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.reduced import run_reduced
+from stickslip.core.runformat import write_run
+
+
+def _ensemble(folder, V0, seeds=(1, 2)):
+    """An ensemble folder whose members are reduced-model runs (standing in for MD runs:
+    the table reads any run file)."""
+    for seed in seeds:
+        p = ContinuumParameters(V0=V0, eps=0.02 * (1 + 0.05 * seed))
+        write_run(folder / f"seed{seed}" / "segment000.h5", run_reduced(p, Noise(1e-4), t_end=600))
+    return folder
+
+
+def test_each_model_is_set_against_the_md_in_combined_standard_errors(tmp_path):
+    folder = _ensemble(tmp_path / "md", 0.03)
+    rows = crosscheck.crosscheck({(0.03, 2.7): folder}, {"eps": 0.03}, slips=4)
+    assert [r["observable"] for r in rows] == list(crosscheck.OBSERVABLES)
+    for r in rows:
+        md, pde = r["md"], r["pde (paper)"]
+        assert md["n"] > 4  # both members' slips
+        combined = math.hypot(md["sem"], pde["sem"])
+        assert pde["z"] == pytest.approx((pde["mean"] - md["mean"]) / combined)
+        assert "reduced (calibrated)" in r and "pde (calibrated)" in r
+
+
+def test_the_sliding_thresholds_are_the_models_own():
+    found = crosscheck.thresholds(None, {"eps": 0.03})
+    assert found["pde (paper)"] == pytest.approx(0.229, abs=2e-3)  # docs/results.md
+    assert 0.01 < found["reduced (calibrated)"] < 1.0 and found["md"] is None
+
+
+def test_the_command_writes_the_table_the_report_shows(tmp_path):
+    folder = _ensemble(tmp_path / "md", 0.03)
+    out = tmp_path / "figs"
+    assert (
+        main(
+            [
+                "crosscheck",
+                "--md",
+                f"0.03,2.7={folder}",
+                "--slips",
+                "3",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    record = json.loads((out / "crosscheck.json").read_text())
+    assert (out / "crosscheck.png").is_file() and record["md_runs"]
+    table = markdown_table(record)
+    assert table.count("\n") == 1 + len(crosscheck.OBSERVABLES) + 1  # header, rows, threshold
+    page = html_table(record)  # what stickslip report shows of a folder that holds it
+    assert all(name in page for name in crosscheck.OBSERVABLES) and "z = " in page
+    assert main(["crosscheck", "--md", f"0.03,2.7={tmp_path / 'none'}", "--out", str(out)]) == 2
