@@ -13,10 +13,14 @@ the event, ``stop`` the first sample after it (``None`` if the series ends insid
   length, m V^2/2 (see :func:`stickslip.analysis.slips.detect_slips`).
 
 ``smooth`` is a running mean over a time window (on uneven sampling too); ``min_duration``
-drops events shorter than that.
+drops events shorter than that (:func:`drop_short`); :func:`merge_close` joins events
+between which the signal rests for less than a given time (:func:`time_below`; the chatter
+rule of :func:`stickslip.analysis.slips.detect_slips`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -36,13 +40,58 @@ def smooth(t: np.ndarray, y: np.ndarray, window: float) -> np.ndarray:
     return np.where(width > 0, mean, y)
 
 
-def _keep(t, intervals, min_duration):
-    end = t[-1]
-    return [
-        (a, b)
-        for a, b in intervals
-        if (t[b] if b is not None else end) - t[a] >= min_duration or b is None
-    ]
+def drop_short(t: np.ndarray, intervals: list[tuple], min_duration: float) -> list[tuple]:
+    """The intervals (tuples that start with the sample indices start, stop) lasting at
+    least ``min_duration`` from their first sample to the first after them, and the one the
+    series ends in (stop None), whatever its length."""
+    return [iv for iv in intervals if iv[1] is None or t[iv[1]] - t[iv[0]] >= min_duration]
+
+
+def time_below(t: np.ndarray, y: np.ndarray, level: float, t0: float, t1: float) -> float:
+    """Time within [t0, t1] during which y, linear between its samples, is below ``level``."""
+    lo, hi = np.maximum(t[:-1], t0), np.minimum(t[1:], t1)
+    inside = hi > lo
+    if not np.any(inside):
+        return 0.0
+    ta, tb, ya, yb = t[:-1][inside], t[1:][inside], y[:-1][inside], y[1:][inside]
+    lo, hi = lo[inside], hi[inside]
+    slope = (yb - ya) / (tb - ta)
+    y_lo, y_hi = ya + slope * (lo - ta), ya + slope * (hi - ta)
+    below_lo, below_hi = y_lo < level, y_hi < level
+    crossed = below_lo != below_hi  # there y_hi - y_lo spans level - y_lo: a fraction in [0, 1]
+    fraction = np.zeros_like(lo)
+    np.divide(level - y_lo, y_hi - y_lo, out=fraction, where=crossed)
+    cross = lo + fraction * (hi - lo)
+    below = np.where(crossed, np.where(below_lo, cross - lo, hi - cross), 0.0)
+    below = np.where(below_lo & below_hi, hi - lo, below)
+    return float(np.sum(below))
+
+
+def merge_close(
+    intervals: list[tuple[int, int | None]],
+    onsets: Sequence[float],
+    ends: Sequence[float],
+    rests: Sequence[float],
+    gap: float,
+) -> list[tuple[int, int | None, float, float]]:
+    """Consecutive intervals between which the signal rests for less than ``gap``, joined.
+
+    ``onsets`` and ``ends`` are the intervals' start and end times (an end is nan for the
+    interval the series ends in); ``rests[i]`` is the rest time between intervals i and i + 1
+    (at most the gap from the end of the one to the onset of the other). Returns
+    (start, stop, onset, end) per joined interval: the first part's start and onset, the
+    last part's stop and end. ``gap = 0`` joins none.
+    """
+    raise_problems([non_negative("gap", gap)])
+    if len(rests) != max(len(intervals) - 1, 0):
+        raise ValueError(f"{len(rests)} rest times for {len(intervals)} intervals")
+    out: list[tuple[int, int | None, float, float]] = []
+    for i, ((a, b), onset, end) in enumerate(zip(intervals, onsets, ends, strict=True)):
+        if out and rests[i - 1] < gap:
+            out[-1] = (out[-1][0], b, out[-1][2], end)
+        else:
+            out.append((a, b, onset, end))
+    return out
 
 
 def hysteresis_intervals(
@@ -68,7 +117,7 @@ def hysteresis_intervals(
             out.append((start, i))
     if active:
         out.append((start, None))
-    return _keep(t, out, min_duration)
+    return drop_short(t, out, min_duration)
 
 
 def force_drop_intervals(
@@ -97,4 +146,4 @@ def force_drop_intervals(
                 falling, peak, i_peak = False, f, i
     if falling:
         out.append((i_peak, None))
-    return _keep(t, out, min_duration)
+    return drop_short(t, out, min_duration)

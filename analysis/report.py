@@ -16,7 +16,7 @@ from pathlib import Path
 
 from stickslip.analysis import load_run
 from stickslip.analysis.crosscheck import html_table, read_record
-from stickslip.analysis.slips import slip_statistics
+from stickslip.analysis.slips import SLIDING_REGIMES, slip_statistics
 from stickslip.continuum.analytic import front_constants
 from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.paper import FIGURE_NOISES
@@ -77,7 +77,7 @@ def coexistence_window(rows: list[dict], kappa: float) -> tuple[float, float] | 
     """The V0 range where the up branch stick-slips and the down branch slides."""
     up = {r["V0"]: r["regime"] for r in rows if r["kappa"] == kappa and r["direction"] == "up"}
     down = {r["V0"]: r["regime"] for r in rows if r["kappa"] == kappa and r["direction"] == "down"}
-    both = sorted(v for v in up if up[v] == "stick-slip" and down.get(v) == "sliding")
+    both = sorted(v for v in up if up[v] == "stick-slip" and down.get(v) in SLIDING_REGIMES)
     return (both[0], both[-1]) if both else None
 
 

@@ -11,9 +11,29 @@ Events come from one of three detectors (:mod:`stickslip.analysis.detection`), c
   (the grains', written by MD runs) if present, else the plate's m V^2/2; thresholds
   m v_on^2/2 and m v_off^2/2.
 
-``smooth`` (a time window) averages the detector's signal first, ``min_duration`` drops
-shorter events. Velocity crossings are interpolated linearly between samples, and the
-stresses and deflections at onset and end are taken at those times.
+``smooth`` (a time window) averages the detector's signal first. Velocity crossings are
+interpolated linearly between samples, and the stresses and deflections at onset and end are
+taken at those times.
+
+The chatter rule: two consecutive events are one unless the plate rests between them,
+moving slower than ``v_on`` either way, for at least ``merge_gap``. By default ``merge_gap``
+is ``MERGE_GAP_PERIODS`` (1 %) of the spring period 2 pi sqrt(m/kappa) (Eq. 10's omega): a
+stick that short reloads the spring by almost nothing, so it is no stick. It covers the
+continuum models' chatter at a slow onset, where the plate creeps at V close to V_tr and the
+noise carries V across it several times within a few hundredths of a time unit, and a plate
+that swings back on a fluid layer between two forward swings (a gap of backward motion, no
+rest). The run's end counts as the next onset: an event after which the plate has not rested
+for ``merge_gap`` by then lasts to the end. ``min_duration`` then drops events shorter than
+that (the one the run ends in is kept).
+
+The regime (:func:`slip_statistics`) is "stuck" without events, "stick-slip" if the plate
+re-sticks after its first slip, and, for one event that lasts to the end of the run,
+"sliding" or "oscillating sliding": the latter when the plate velocity's relative
+fluctuation over the sliding window (its RMS deviation from its time mean, over the mean)
+exceeds ``oscillation_threshold`` (default ``OSCILLATION_THRESHOLD`` = 0.5, a sinusoid of
+amplitude 0.71 times its mean: swings that nearly stop the plate. Steady sliding fluctuates by
+~1e-6 in the PDE at the paper's noise, the MD slide at V0 = 1 of ``data/md`` by 0.15, the
+noise-sustained swings of a heavy plate on a fluid layer by ~1).
 
 Statistics leave out the first ``skip`` events (default 1: the spring starts unloaded, so
 the first slip starts from a longer loading than the rest).
@@ -26,12 +46,26 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from stickslip.analysis.detection import force_drop_intervals, hysteresis_intervals, smooth
+from stickslip.analysis.detection import (
+    drop_short,
+    force_drop_intervals,
+    hysteresis_intervals,
+    merge_close,
+    smooth,
+    time_below,
+)
 from stickslip.analysis.statistics import CONVERGENCE_RULE, convergence, summarize
 from stickslip.core.runformat import Run
 from stickslip.core.validation import non_negative, one_of, positive, raise_problems
 
 METHODS = ("velocity", "force", "kinetic")
+REGIMES = ("stuck", "stick-slip", "sliding", "oscillating sliding")
+SLIDING_REGIMES = ("sliding", "oscillating sliding")
+"""The regimes of a plate that never re-sticks after its first slip."""
+MERGE_GAP_PERIODS = 0.01
+"""Default chatter gap as a fraction of the spring period 2 pi sqrt(m/kappa)."""
+OSCILLATION_THRESHOLD = 0.5
+"""Default relative velocity fluctuation above which sliding is "oscillating sliding"."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +129,16 @@ def _time_mean(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float:
     return float(np.trapezoid(y[inside], t[inside]) / (t[inside][-1] - t[inside][0]))
 
 
+def velocity_fluctuation(t: np.ndarray, V: np.ndarray, t0: float, t1: float) -> float:
+    """Relative fluctuation of V over [t0, t1]: its RMS deviation from its time mean, over
+    that mean (time averages by the trapezoid rule on the samples inside; nan with fewer
+    than two, or a mean that is not positive)."""
+    mean = _time_mean(t, V, t0, t1)
+    if not mean > 0:
+        return math.nan
+    return math.sqrt(_time_mean(t, (V - mean) ** 2, t0, t1)) / mean
+
+
 def _crossing(t: np.ndarray, v: np.ndarray, i: int, level: float) -> float:
     """Time where v crosses ``level`` between samples i-1 and i (linear interpolation)."""
     if i == 0 or v[i] == v[i - 1]:
@@ -124,27 +168,28 @@ def precursor_lead(run: Run, onset: float, since: float, drop: float) -> float:
     return max(0.0, onset - float(t[within[-1]]))
 
 
-def _intervals(
-    run: Run,
-    method: str,
-    v_on: float,
-    v_off: float,
-    min_duration: float,
-    window: float,
-    force_drop: float,
-):
+def _intervals(run: Run, method: str, v_on: float, v_off: float, window: float, force_drop: float):
     s = run.series
     m = float(run.parameters["m"])
     if method == "force":
-        return force_drop_intervals(s.t, smooth(s.t, s.F, window), force_drop, min_duration), None
+        return force_drop_intervals(s.t, smooth(s.t, s.F, window), force_drop), None
     if method == "kinetic":
         energy = s.extra.get("kinetic_energy")
         energy = 0.5 * m * s.V**2 if energy is None else energy
         signal = smooth(s.t, energy, window)
         on, off = 0.5 * m * v_on**2, 0.5 * m * v_off**2
-        return hysteresis_intervals(s.t, signal, on, off, min_duration), None
+        return hysteresis_intervals(s.t, signal, on, off), None
     signal = smooth(s.t, s.V, window)
-    return hysteresis_intervals(s.t, signal, v_on, v_off, min_duration), signal
+    return hysteresis_intervals(s.t, signal, v_on, v_off), signal
+
+
+def default_merge_gap(run: Run) -> float:
+    """The default ``merge_gap``: ``MERGE_GAP_PERIODS`` of the spring period
+    2 pi sqrt(m/kappa) (0, no merging, for a run whose parameters have no kappa)."""
+    kappa = run.parameters.get("kappa")
+    if kappa is None:
+        return 0.0
+    return MERGE_GAP_PERIODS * 2.0 * math.pi * math.sqrt(float(run.parameters["m"]) / kappa)
 
 
 def detect_slips(
@@ -157,12 +202,16 @@ def detect_slips(
     smooth_window: float = 0.0,
     force_drop: float | None = None,
     precursor_drop: float = 0.01,
+    merge_gap: float | None = None,
 ) -> list[SlipEvent]:
-    """The slip events of a run (see the module docstring for the methods).
+    """The slip events of a run (see the module docstring for the methods and the chatter
+    rule).
 
     Thresholds default to the run's V_tr (else 1e-3) for ``v_on``, the run's V_tr_off (MD
     runs store one; else ``v_on``, and never above it) for ``v_off``, 0.01 m for
-    ``force_drop``.
+    ``force_drop``. Events between which the plate rests (|V| < v_on) for less than
+    ``merge_gap`` (default :func:`default_merge_gap`; 0 merges none) are one; then those
+    shorter than ``min_duration`` are dropped.
     """
     s = run.series
     m = float(run.parameters["m"])
@@ -170,6 +219,7 @@ def detect_slips(
     if v_off is None:
         v_off = min(float(run.parameters.get("V_tr_off", v_on)), v_on)
     force_drop = 0.01 * m if force_drop is None else force_drop
+    merge_gap = default_merge_gap(run) if merge_gap is None else merge_gap
     raise_problems(
         [
             one_of("method", method, METHODS),
@@ -179,22 +229,34 @@ def detect_slips(
             non_negative("precursor_drop", precursor_drop),
             non_negative("min_duration", min_duration),
             non_negative("smooth_window", smooth_window),
+            non_negative("merge_gap", merge_gap),
         ]
     )
     if v_off > v_on:
         raise_problems([f"v_off = {v_off!r} is above v_on = {v_on!r}; valid range (0, v_on]"])
-    intervals, velocity = _intervals(
-        run, method, v_on, v_off, min_duration, smooth_window, force_drop
-    )
+    intervals, velocity = _intervals(run, method, v_on, v_off, smooth_window, force_drop)
+    if velocity is not None:
+        onsets = [_crossing(s.t, velocity, start, v_on) for start, _ in intervals]
+        ends = [math.nan if b is None else _crossing(s.t, velocity, b, v_off) for _, b in intervals]
+    else:
+        onsets = [float(s.t[start]) for start, _ in intervals]
+        ends = [math.nan if b is None else float(s.t[b - 1]) for _, b in intervals]
+    speed = np.abs(smooth(s.t, s.V, smooth_window) if velocity is None else velocity)
+    rests = [
+        time_below(s.t[b - 1 : a + 1], speed[b - 1 : a + 1], v_on, end, onset)
+        for (_, b), end, (a, _), onset in zip(
+            intervals[:-1], ends[:-1], intervals[1:], onsets[1:], strict=True
+        )
+    ]
+    merged = merge_close(intervals, onsets, ends, rests, merge_gap)
+    if merged and merged[-1][1] is not None:  # the run's end counts as the next onset
+        a, b, onset, end = merged[-1]
+        after = time_below(s.t[b - 1 :], speed[b - 1 :], v_on, end, float(s.t[-1]))
+        if after < merge_gap:
+            merged[-1] = (a, None, onset, math.nan)
     height = s.extra.get("plate_height")
     events: list[SlipEvent] = []
-    for start, stop in intervals:
-        if velocity is not None:
-            onset = _crossing(s.t, velocity, start, v_on)
-            end = math.nan if stop is None else _crossing(s.t, velocity, stop, v_off)
-        else:
-            onset = float(s.t[start])
-            end = math.nan if stop is None else float(s.t[stop - 1])
+    for start, stop, onset, end in drop_short(s.t, merged, min_duration):
         last = len(s.t) if stop is None else stop
         at_onset = {k: float(np.interp(onset, s.t, getattr(s, k))) for k in ("sigma", "Delta", "F")}
         if stop is None:
@@ -254,38 +316,54 @@ def event_values(run: Run, *, skip: int = 1, **detection) -> dict[str, list[floa
     return per_event_values(detect_slips(run, **detection)[skip:])
 
 
-def slip_statistics(run: Run, *, skip: int = 1, **detection) -> dict:
+def slip_statistics(
+    run: Run,
+    *,
+    skip: int = 1,
+    oscillation_threshold: float = OSCILLATION_THRESHOLD,
+    **detection,
+) -> dict:
     """Statistics of a run's slips, as one flat dict (the ``stickslip analyze`` output).
 
-    ``regime`` is "stick-slip" if the plate re-sticks after its first slip, "sliding" if it
-    never does, and "stuck" if it never slips. Means (with standard errors ``*_sem``) are
-    over the events after the first ``skip``; ``v_mean`` and ``stress_ratio_mean`` are time
-    averages over whole cycles (from the first analysed onset to the last), or for sliding
-    over the second half of the run. ``*_n`` is the number of events behind each mean, and
-    ``convergence`` how each mean settles as events are added
+    ``regime`` is one of ``REGIMES`` (see the module docstring): "stuck" if the plate never
+    slips, "stick-slip" if it re-sticks after its first slip, else "sliding", or
+    "oscillating sliding" where ``v_fluctuation`` (:func:`velocity_fluctuation` of the plate
+    velocity, smoothed as for detection, over the sliding window) exceeds
+    ``oscillation_threshold``. Means (with standard errors ``*_sem``) are over the events
+    after the first ``skip``; ``v_mean``, ``v_fluctuation`` and ``stress_ratio_mean`` are
+    time averages over whole cycles (from the first analysed onset to the last), or for
+    sliding over the second half of the run after the onset. ``*_n`` is the number of
+    events behind each mean, and ``convergence`` how each mean settles as events are added
     (:func:`stickslip.analysis.statistics.convergence`). ``detection`` goes to :func:`detect_slips`.
     """
-    raise_problems([non_negative("skip", skip)])
+    raise_problems(
+        [non_negative("skip", skip), positive("oscillation_threshold", oscillation_threshold)]
+    )
     s = run.series
     m = float(run.parameters["m"])
     events = detect_slips(run, **detection)
-    if not events:
-        regime = "stuck"
-    elif len(events) == 1 and not events[0].complete:
-        regime = "sliding"
-    else:
-        regime = "stick-slip"
+    velocity = smooth(s.t, s.V, detection.get("smooth_window", 0.0))
+    sliding = len(events) == 1 and not events[0].complete
     used = events[skip:]
     complete = [e for e in used if e.complete]
     onsets = [e.onset for e in used]
-    if regime == "sliding":
-        t0, t1 = 0.5 * (s.t[0] + s.t[-1]), float(s.t[-1])
+    if sliding:
+        t0, t1 = max(0.5 * (s.t[0] + s.t[-1]), events[0].onset), float(s.t[-1])
     elif len(onsets) >= 2:
         t0, t1 = onsets[0], onsets[-1]
     elif events and events[0].complete:
         t0, t1 = events[0].end, float(s.t[-1])
     else:
         t0, t1 = float(s.t[0]), float(s.t[-1])
+    fluctuation = velocity_fluctuation(s.t, velocity, t0, t1)
+    if not events:
+        regime = "stuck"
+    elif not sliding:
+        regime = "stick-slip"
+    elif fluctuation > oscillation_threshold:
+        regime = "oscillating sliding"
+    else:
+        regime = "sliding"
     per_event = per_event_values(used)
     out = {
         "model": run.model,
@@ -301,6 +379,7 @@ def slip_statistics(run: Run, *, skip: int = 1, **detection) -> dict:
         if name in ("period", "slip_duration"):
             out[f"{name}_std"] = summary.std
     out["v_mean"] = _time_mean(s.t, s.V, t0, t1)
+    out["v_fluctuation"] = fluctuation
     out["stress_ratio_mean"] = _time_mean(s.t, np.abs(s.sigma) / m, t0, t1)
     out["window"] = [t0, t1]
     out["first_slip"] = asdict(events[0]) if events else None

@@ -21,6 +21,7 @@ import numpy as np
 
 from stickslip.analysis import load_run
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.analysis.slips import SLIDING_REGIMES
 from stickslip.campaigns import registry
 from stickslip.campaigns.ensemble import member_runs
 from stickslip.campaigns.tradeoff import stick_slip_t_end
@@ -91,7 +92,7 @@ def md_sliding_threshold(sweep_folder: Path) -> dict:
     out = {}
     for direction in ("up", "down"):
         mine = sorted((r for r in rows if r["direction"] == direction), key=lambda r: r["V0"])
-        sliding = [r["V0"] for r in mine if r["regime"] == "sliding"]
+        sliding = [r["V0"] for r in mine if r["regime"] in SLIDING_REGIMES]
         out[direction] = min(sliding) if sliding else math.nan
     out["coexistence"] = (out["down"], out["up"]) if out["down"] < out["up"] else None
     return out
@@ -148,7 +149,7 @@ def model_sliding_threshold(model: str, p: ContinuumParameters) -> float:
     for V0 in np.geomspace(0.01, 1.0, 24):
         q = p.replace(V0=float(V0))
         run = entry.run(q, Noise(rate=NOISE_RATE), entry.settings(), t_end=point_duration(q))
-        if slip_statistics(run)["regime"] == "sliding":
+        if slip_statistics(run)["regime"] in SLIDING_REGIMES:
             return float(V0)
     return math.nan
 

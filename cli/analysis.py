@@ -64,7 +64,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         profiles = run_layer_profiles(run, args.trajectory, progress)
         if progress is not None:
             progress.done()
-    stats = slip_statistics(run, skip=args.skip, **detection(args))
+    stats = slip_statistics(
+        run, skip=args.skip, oscillation_threshold=args.oscillation_threshold, **detection(args)
+    )
     if profiles is not None:
         from stickslip.analysis.trajectory import profiles_record, summary
 
@@ -94,7 +96,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from stickslip.analysis.compare import compare_runs, format_table
 
     runs = [load_run(path) for path in args.runs]
-    rows = compare_runs(runs, skip=args.skip, **detection(args))
+    rows = compare_runs(
+        runs, skip=args.skip, oscillation_threshold=args.oscillation_threshold, **detection(args)
+    )
     if args.json:
         print(json.dumps(json_ready(rows), indent=2))
     else:

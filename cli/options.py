@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from stickslip.analysis.slips import OSCILLATION_THRESHOLD
 from stickslip.campaigns import registry
 from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.validation import ParameterError
@@ -133,6 +134,13 @@ def add_detection(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="slip ends at V < v_off (default: the run's V_tr_off, else v_on)",
     )
+    g.add_argument(
+        "--merge-gap",
+        type=float,
+        default=None,
+        help="events with less rest than this between them are one (chatter at V_tr; "
+        "default 1 %% of the spring period, 0: none)",
+    )
     g.add_argument("--min-duration", type=float, default=0.0, help="drop slips shorter than this")
     g.add_argument(
         "--smooth",
@@ -153,6 +161,13 @@ def add_detection(parser: argparse.ArgumentParser) -> None:
         help="rho at the plate leaving its stuck value by this marks the precursor",
     )
     g.add_argument("--skip", type=int, default=1, help="slips left out at the start (default 1)")
+    g.add_argument(
+        "--oscillation-threshold",
+        type=float,
+        default=OSCILLATION_THRESHOLD,
+        help="a run that never re-sticks is 'oscillating sliding' above this relative "
+        f"velocity fluctuation (default {OSCILLATION_THRESHOLD:g})",
+    )
 
 
 def detection(args: argparse.Namespace) -> dict:
@@ -164,6 +179,7 @@ def detection(args: argparse.Namespace) -> dict:
         "smooth_window": args.smooth,
         "force_drop": args.force_drop,
         "precursor_drop": args.precursor_drop,
+        "merge_gap": args.merge_gap,
     }
 
 

@@ -20,8 +20,9 @@ iteration costs one tridiagonal solve with two right-hand sides and a 3x3 elimin
 step size limit comes from diffusion (dy^2 eps/D), the reaction (eps) or the plate drag
 mu_f/(m I), which is stiff at slip onset where I is small.
 
-The switch time (V crossing V_tr) is located by re-taking the step that crosses it with a
-shorter length, so that the switch does not cost an order of accuracy.
+The switch time (|V| reaching V_tr, or both |V| and the velocity the layer would hold the
+plate at falling below it; :mod:`stickslip.continuum.plate`) is located by re-taking the step
+that crosses it with a shorter length, so that the switch does not cost an order of accuracy.
 
 Noise: each step of length h subtracts from every node a value uniform in [0, rate h]
 (:class:`stickslip.continuum.parameters.Noise`); the same seed gives the same run.
@@ -47,9 +48,11 @@ from stickslip.continuum.plate import (
     SLIP,
     STICK,
     fluidity_integral,
+    held_velocity,
     phase_after_switch,
+    slip_switch_value,
     solid_deficit,
-    switch_value,
+    stick_switch_value,
     velocity_profile,
 )
 from stickslip.continuum.recording import Recorder
@@ -199,7 +202,12 @@ class ImplicitGLPlate:
         return y1 + c * (y0 - y1)
 
     def switch_values(self, y: np.ndarray, phase: int):
-        return (switch_value(float(y[self.n + 2]), self.p.V_tr),)
+        p = self.p
+        rho, _, Delta, V = self.unpack(y)
+        if phase == STICK:
+            return (stick_switch_value(V, p.V_tr),)
+        held = held_velocity(Delta, fluidity_integral(rho, self.grid, p.q), p.kappa, p.mu_f)
+        return (slip_switch_value(V, held, p.V_tr),)
 
     def mode_after(self, phase: int, k: int) -> int:
         return phase_after_switch(phase)
@@ -259,8 +267,8 @@ def run_pde(
         Time between stored profiles rho(y), v(y).
     initial : dict, optional
         Start from this state at t = 0 instead: ``rho`` (on the grid of ``dy``), ``Delta``,
-        ``V``, as in a run's ``final_state``; it starts in slip if V >= V_tr, or if the
-        layer cannot hold the spring (Eq. 6 gives V >= V_tr), then at that V.
+        ``V``, as in a run's ``final_state``; it starts in slip if |V| >= V_tr, or if the
+        layer cannot hold the spring (Eq. 6 gives |V| >= V_tr), then at that V.
     progress : callable, optional
         Called as ``progress(t, t_end)`` from time to time.
     reaction : Reaction
@@ -301,9 +309,9 @@ def run_pde(
             raise ValueError(f"initial rho has {np.size(rho0)} nodes, the grid {grid.size}")
         rho0 = np.minimum(rho0, 1.0)
         fluidity = fluidity_integral(rho0, grid, params.q)
-        if V_start < params.V_tr:  # held (Eq. 6), unless the layer cannot hold the spring
-            V_start = params.kappa * Delta0 * fluidity / params.mu_f
-        phase = SLIP if V_start >= params.V_tr else STICK
+        if abs(V_start) < params.V_tr:  # held (Eq. 6), unless the layer cannot hold the spring
+            V_start = held_velocity(Delta0, fluidity, params.kappa, params.mu_f)
+        phase = SLIP if abs(V_start) >= params.V_tr else STICK
         sigma0 = (
             -params.kappa * Delta0
             if phase == STICK

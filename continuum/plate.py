@@ -19,8 +19,16 @@ Equations:
   I(rho) = int_{-Ly}^0 (1 - rho)^q dy. In slip it gives sigma from V (Eq. 4), in stick V from
   sigma (Eq. 6): one relation used both ways.
 
-The switch: the model is in stick while V < V_tr and goes to slip when V (from Eq. 6) reaches
-V_tr; it returns to stick when V (from Eq. 1) falls below V_tr.
+The switch: the model is in stick while |V| < V_tr and goes to slip when V (from Eq. 6) reaches
+V_tr either way; it returns to stick when V (from Eq. 1) is below V_tr in size and so is the
+velocity the layer would hold the plate at, V_held = kappa Delta I / mu_f (Eq. 6 at the
+current state). The paper's rule (V crossing V_tr) is this one for a forward slip that ends
+as the layer refreezes (there V_held < V < V_tr). The second condition matters where a slip
+overshoots: the plate slows through V_tr on a still fluid layer with the spring compressed,
+and it reverses under inertia (Eq. 1) instead of jumping to the backward creep of Eq. 6
+(tens of V0 at the box's stiff, fast corner), which would create the kinetic energy
+m V_held^2/2 from nothing; a stuck plate that the compressed spring pushes back at V_tr slips
+backwards under Eq. 1 in the same way.
 """
 
 from __future__ import annotations
@@ -55,9 +63,22 @@ def velocity_profile(
     return -sigma / mu_f * grid.cumulative_from_bottom(solid_deficit(rho) ** q)
 
 
-def switch_value(V: float, V_tr: float) -> float:
-    """V - V_tr: its sign change is the stick/slip switch (either way, see the module doc)."""
-    return V - V_tr
+def held_velocity(Delta: float, fluidity: float, kappa: float, mu_f: float) -> float:
+    """V_held = kappa Delta I / mu_f: the velocity at which the layer holds the plate with
+    the spring at Delta and the plate's inertia dropped (Eqs. 5, 6)."""
+    return kappa * Delta * fluidity / mu_f
+
+
+def stick_switch_value(V: float, V_tr: float) -> float:
+    """|V| - V_tr in stick (V from Eq. 6): it turns positive when the plate slips, either way
+    (see the module doc)."""
+    return abs(V) - V_tr
+
+
+def slip_switch_value(V: float, V_held: float, V_tr: float) -> float:
+    """max(|V|, |V_held|) - V_tr in slip (V from Eq. 1, V_held from :func:`held_velocity`):
+    it turns negative when the plate sticks (see the module doc)."""
+    return max(abs(V), abs(V_held)) - V_tr
 
 
 def phase_after_switch(phase: int) -> int:

@@ -143,15 +143,15 @@ class ReducedFrontModel:
 
     def state_from(self, initial: dict) -> tuple[tuple, tuple[int, int]]:
         """The state vector and mode of ``initial`` (``Delta``, ``V``, ``xi``, as in a run's
-        ``final_state``): the front regime if xi >= xi_c; slip if V >= V_tr, or if the layer
-        cannot hold the spring (Eq. 6 gives V >= V_tr), which then slips at that V."""
+        ``final_state``): the front regime if xi >= xi_c; slip if |V| >= V_tr, or if the layer
+        cannot hold the spring (Eq. 6 gives |V| >= V_tr), which then slips at that V."""
         p = self.p
         Delta, V, xi = float(initial["Delta"]), float(initial["V"]), float(initial["xi"])
         raise_problems([in_range("initial xi", xi, 0.0, p.m / 2, low_open=True)])
         V_held = p.kappa * Delta * self.fluidity * xi / p.mu_f  # Eq. 6
-        if V < p.V_tr:
+        if abs(V) < p.V_tr:
             V = V_held
-        mode = (SLIP if V >= p.V_tr else STICK, FRONT if xi >= self.xi_c else LINEAR)
+        mode = (SLIP if abs(V) >= p.V_tr else STICK, FRONT if xi >= self.xi_c else LINEAR)
         z = xi if mode[1] == FRONT else math.log(xi)
         if mode[0] == STICK:
             return (Delta, V, z, -p.kappa * Delta), mode

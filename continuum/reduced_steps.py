@@ -277,13 +277,21 @@ def integrate_reduced(
         err_factor, err_points = bh / (T - times[n - q]), q
         return newton(bh, HD, HV, Hz, PD, PV, Pz)
 
+    def stick_slip(D: float, V: float, xi: float) -> float:
+        """The stick/slip switch value of :mod:`stickslip.continuum.plate` in the current
+        phase: |V| - V_tr in stick, max(|V|, |V_held|) - V_tr in slip, with the velocity the
+        layer would hold the plate at, V_held = a_stick xi Delta (Eq. 6)."""
+        if phase == STICK:
+            return abs(V) - V_tr
+        return max(abs(V), abs(a_stick * xi * D)) - V_tr
+
     def switches_of(y: tuple) -> tuple[float, float]:
-        return (y[1] - V_tr, y[4] - xi_c)
+        return (stick_slip(y[0], y[1], y[4]), y[4] - xi_c)
 
     xi = model.depth(z, regime)
     rows = [(t, Delta, V, sigma, phase, xi)]
     steps = rejected = switches = 0
-    g_V, g_xi = V - V_tr, xi - xi_c
+    g_V, g_xi = stick_slip(Delta, V, xi), xi - xi_c
     h = h_restart
     rejected_last = False
     quick = 0  # switches in a row after steps of almost no length
@@ -313,7 +321,7 @@ def integrate_reduced(
                     h *= max(0.2, SAFETY * err**exponent)
                     rejected_last = True
                     continue
-            g_V_new = V_new - V_tr
+            g_V_new = stick_slip(D_new, V_new, xi_new)
             g_xi_new = xi_new - xi_c
             crossed = None
             h_taken = h
@@ -359,7 +367,7 @@ def integrate_reduced(
                     regime = FRONT if regime == LINEAR else LINEAR
             t_base = t
             ts, Ds, Vs, zs = history(0.0, Delta, V, z)
-            g_V, g_xi = V - V_tr, xi - xi_c
+            g_V, g_xi = stick_slip(Delta, V, xi), xi - xi_c
             h = h_restart
         else:
             ts.append(tau)  # the deques drop their oldest point when full

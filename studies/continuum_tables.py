@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from stickslip.analysis.slips import detect_slips, slip_statistics
+from stickslip.analysis.slips import SLIDING_REGIMES, detect_slips, slip_statistics
 from stickslip.continuum.analytic import (
     slip_duration,
     slip_duration_as_printed,
@@ -103,7 +103,7 @@ def tslip() -> str:
 
 def _observables(run, p) -> dict:
     stats = slip_statistics(run)
-    if stats["regime"] == "sliding":
+    if stats["regime"] in SLIDING_REGIMES:
         return {"regime": "sliding", "period": math.nan, "T_slip": math.nan, "V_m": p.V0}
     return {
         "regime": stats["regime"],
