@@ -101,12 +101,18 @@ MIN_STEADY_PROFILES = 10
 DENSE_FLOW_INERTIAL_NUMBER = 0.5  # default I_runaway (module docstring)
 RUNAWAY_ACCELERATION = 0.02  # default runaway_acceleration (module docstring)
 
-# the stress cell's default schedule: up through the solid's failure, then down through the
-# fluid's freezing; the paper's window of bistability is 0.25 < delta < 0.3, the MD's plate
-# slips at |sigma|/m = 0.31-0.38 (docs/md.md), and a thin layer flowed steadily up to about
-# 0.45-0.5 (module docstring, runaway): the steps span 0.1-0.46
-STEPS_UP = (0.1, 0.2, 0.25, 0.28, 0.31, 0.34, 0.37, 0.4, 0.43, 0.46)
-STEPS_DOWN = (0.43, 0.4, 0.37, 0.34, 0.31, 0.28, 0.25, 0.22, 0.19, 0.15)
+# the stress cell's default schedule: up through the solid's failure, then down in fine steps
+# through the fluid branch and the fluid's freezing. In a first run with steps of 0.03 up to
+# 0.46 the default layer held up to 0.34 and failed at 0.37, flowed densely (inertial number
+# below 0.07) down from 0.34 and froze between 0.25 and 0.22, while above 0.4 the wall ran at
+# V = 3-8 (inertial numbers 0.07-0.16, collisional flow, where rho rose again): so the steps
+# stop at 0.40 and are 0.01 apart where the dense fluid branch and its edge lie
+STEPS_UP = (0.1, 0.2, 0.25, 0.28, 0.3, 0.32, 0.34, 0.36, 0.38, 0.4)
+STEPS_DOWN = (
+    tuple(round(0.38 - 0.02 * k, 2) for k in range(3))
+    + tuple(round(0.33 - 0.01 * k, 2) for k in range(12))
+    + (0.2, 0.15)
+)
 DEFAULT_DELTAS = STEPS_UP + STEPS_DOWN
 
 
@@ -134,7 +140,7 @@ class StressCell:
         and the sampling (``series_interval``, ``sample_interval``, ``profile_interval``,
         ``bin_width``). Default: 400 grains, Lx = 30, profiles every 0.04.
     deltas : tuple of float
-        The applied stress ratios |sigma|/p of the steps, in order. Default: 0.1 up to 0.46
+        The applied stress ratios |sigma|/p of the steps, in order. Default: 0.1 up to 0.40
         and back down to 0.15 (:data:`DEFAULT_DELTAS`).
     step_time : float
         Length of each step, rounded up to whole profile intervals. Units: sqrt(d_p/g).
