@@ -9,10 +9,10 @@ quarter of the plate's weight):
   duration, onset stress ratio |sigma|/m, deflection drop and V_m (the mean peak plate
   velocity of a slip), means over the slips after the first event (the plate's jump when
   the preloaded spring is let go), with their standard errors;
-* steady sliding at V0 = 1: the stress ratio |sigma|/m averaged over the second half of the
-  run (:func:`stickslip.analysis.slips.slip_statistics`), its standard error from the scatter of two
-  block means (:func:`stickslip.analysis.agreement.window_statistics`), each block one period
-  2 pi sqrt(m/kappa) of the plate's oscillation on the spring.
+* steady sliding at V0 = 1: the stress ratio |sigma|/m averaged over the second half of
+  the run (:func:`stickslip.analysis.slips.slip_statistics`), its standard error from the
+  scatter of two block means (:func:`stickslip.analysis.agreement.window_statistics`),
+  each block one period 2 pi sqrt(m/kappa) of the plate's oscillation on the spring.
 
 kappa = 10 rather than the paper's 2.7: a cycle lasts about 14 time units instead of 27
 (pilot runs of 750 grains at V0 = 0.1, docs/md.md), so the same slips cost half the time.
@@ -31,10 +31,12 @@ dt = t_c/50, seed 1):
 * the grain count: 750, 1500, 3000 at a fixed layer depth (Lx = grains/30, Lx = 100 at 3000);
 * the seed of the packing: 1, 2, 3, 4 (the statistical error).
 
-The reference of each observable is the finest setting of the series (dt_factor 50,
-kn 2e5, 3000 grains) and, for the seeds, their mean; MD means are noisy, so each row keeps
-its own standard error in ``sem`` and nothing is extrapolated. Costs are measured in the
-same study, one MD process at a time: the wall seconds of the sheared run (packing
+Every setting but the seed series runs :attr:`Study.replicas` packings (seeds 1, 2, ...),
+whose slips are pooled (the seed series' first two are the base's replicas). The reference
+of each observable is the finest setting of the series (dt_factor 50, kn 2e5, 3000 grains)
+and, for the seeds, their mean; MD means are noisy, so each row keeps its own standard error
+in ``sem`` and nothing is extrapolated. Costs are measured in the same study, ``jobs`` MD
+processes at a time (the same for every run): the wall seconds of the sheared runs (packing
 preparation excluded; it is done once per packing and cached) per simulated time unit.
 From the run with the most slips, :func:`convergence_with_slips` gives the standard error
 of each stick-slip mean against the number of slips averaged.
@@ -53,12 +55,14 @@ import math
 import subprocess
 import sys
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from stickslip.analysis.agreement import window_statistics
+from stickslip.analysis.ensemble import pooled_statistics
 from stickslip.analysis.slips import slip_statistics
 from stickslip.campaigns.tradeoff import SLIDING_OBSERVABLE, STICK_SLIP_OBSERVABLES, Resolution
 from stickslip.core.runformat import Run, read_run
@@ -95,6 +99,7 @@ class Study:
     seed: tuple[int, ...] = (1, 2, 3, 4)
     stick_slip_t_end: float = 120.0
     sliding_t_end: float = 4 * 2 * math.pi * math.sqrt(PLATE["m"] / PLATE["kappa"])
+    replicas: int = 2
 
     def settings(self, knob: str, value: float) -> dict:
         """The resolution settings of the run with ``knob`` at ``value``."""
@@ -127,6 +132,7 @@ QUICK = Study(
     seed=(1,),
     stick_slip_t_end=2.0,
     sliding_t_end=1.0,
+    replicas=1,
 )
 """A smoke version (seconds): two grain counts of a shallow layer, one refused dt."""
 
@@ -249,28 +255,6 @@ def sliding_answer(run: Run) -> tuple[float, float, str]:
     return float(stats["stress_ratio_mean"]), float(sem), stats["regime"]
 
 
-def measure(run: Run, scene: str) -> dict:
-    """The answers of one run: ``observables`` ({name: value, sem, n, wall_s, t_span}),
-    ``regime``, and for stick-slip the slip ``statistics``."""
-    t_span = float(run.parameters["t_end"])
-    cost = {"wall_s": float(run.wall_time_s), "t_span": t_span}
-    if scene == "sliding":
-        value, sem, regime = sliding_answer(run)
-        answer = {"value": value, "sem": sem, "n": 0, **cost}
-        return {"observables": {SLIDING_OBSERVABLE: answer}, "regime": regime}
-    stats = slip_statistics(run)
-    observables = {}
-    for name, key in STICK_SLIP_OBSERVABLES.items():
-        stem = key.removesuffix("_mean")
-        observables[name] = {
-            "value": float(stats[key]),
-            "sem": float(stats[f"{stem}_sem"]),
-            "n": int(stats[f"{stem}_n"]),
-            **cost,
-        }
-    return {"observables": observables, "regime": stats["regime"], "statistics": stats}
-
-
 def table_row(scene: str, res: Resolution, observable: str, answer: dict, reference) -> dict:
     """One row of the trade table; ``answer`` holds value, sem, wall_s, t_span and
     ``reference`` is (value, how it was made)."""
@@ -367,6 +351,56 @@ def seed_scatter(rows: list[dict]) -> dict:
     return out
 
 
+def replica_settings(study: Study, res: Resolution) -> list[dict]:
+    """The runs behind one resolution: its settings with ``study.replicas`` seeds from its
+    own (one run for the seed series, whose point is the single seed)."""
+    if res.knob == "seed":
+        return [res.settings]
+    first = int(res.settings["seed"])
+    return [{**res.settings, "seed": first + k} for k in range(study.replicas)]
+
+
+def _run_task(args) -> tuple:
+    """One study run in a worker process: (key, measured answers or the failure)."""
+    key, p, path, cache, quiet, reuse, scene, text = args
+    try:
+        run, prepared = run_md(p, path, cache=cache, quiet=quiet, reuse=reuse)
+    except MDRunFailed as err:
+        return key, None, err.reason
+    entry = {
+        "scene": scene,
+        "settings": text,
+        "file": str(path),
+        "wall_s": run.wall_time_s,
+        "t_end": p.t_end,
+        "cost": run.wall_time_s / p.t_end,
+        "packing_s": _preparation_time(p, cache),
+        "packing_prepared_now": prepared,
+    }
+    return key, (run, entry), None
+
+
+def pooled_answers(runs: list[Run], scene: str) -> dict:
+    """The answers of a resolution from its replica runs: for stick-slip the means over the
+    slips of all runs (pooled, :func:`stickslip.analysis.ensemble.pooled_statistics`), for
+    sliding the mean of the runs' stress ratios with the error of a mean of independent
+    estimates; the cost is the runs' wall seconds over their simulated time."""
+    wall = sum(run.wall_time_s for run in runs)
+    t_span = sum(float(run.parameters["t_end"]) for run in runs)
+    cost = {"wall_s": wall, "t_span": t_span}
+    if scene == "sliding":
+        answers = [sliding_answer(run) for run in runs]
+        value = float(np.mean([a[0] for a in answers]))
+        sem = math.sqrt(sum(a[1] ** 2 for a in answers)) / len(answers)
+        return {SLIDING_OBSERVABLE: {"value": value, "sem": sem, "n": 0, **cost}}
+    pooled = pooled_statistics(runs)
+    out = {}
+    for name, key in STICK_SLIP_OBSERVABLES.items():
+        s = pooled[key.removesuffix("_mean")]
+        out[name] = {"value": s["mean"], "sem": s["sem"], "n": s["n"], **cost}
+    return out
+
+
 def md_tradeoff(
     study: Study = Study(),
     runs: Path = DEFAULT_RUNS,
@@ -374,76 +408,84 @@ def md_tradeoff(
     cache: Path | None = None,
     reuse: bool = False,
     quiet: bool = True,
+    jobs: int = 1,
     announce: Callable[[str], None] = lambda text: None,
 ) -> tuple[list[dict], dict]:
     """Run the study: (the rows of the trade table, the study's record).
 
-    The record holds the refused settings with the parameter check's messages, the runs
-    that failed (their setting is left out of the rows, each series measured against its
-    finest setting that ran) with their error, every run (settings, wall seconds, the wall
-    seconds its packing took to prepare and whether that happened now, regime, slips), the
-    standard error against the number of slips from the stick-slip run with the most
-    slips, and the seed scatter.
+    Every resolution but the seed series runs ``study.replicas`` seeds, pooled; ``jobs``
+    runs go at once (each on one core: costs are then measured with the others running
+    beside, the same for every run). The record holds the refused settings with the
+    parameter check's messages, the runs that failed (their setting is left out of the
+    rows, each series measured against its finest setting that ran) with their error,
+    every run (settings, wall seconds, the wall seconds its packing took to prepare and
+    whether that happened now, regime, slips), the standard error against the number of
+    slips from the stick-slip run with the most slips, and the seed scatter.
     """
     accepted, refused = check_settings(study)
     for entry in refused:
         announce(f"refused: {entry['knob']} = {entry['knob_value']:g}: {entry['message']}")
     runs.mkdir(parents=True, exist_ok=True)
-    distinct = list({settings_text(r.settings): r.settings for r in accepted}.items())
-    measured: dict[tuple[str, str], dict] = {}
-    record_runs = []
-    failed = []
-    for i, (text, settings) in enumerate(distinct, 1):
+    distinct = {}
+    for res in accepted:
+        for settings in replica_settings(study, res):
+            distinct[settings_text(settings)] = settings
+    tasks = []
+    for text, settings in distinct.items():
         for scene in SCENES:
             p = scene_parameters(study, settings, scene)
-            announce(f"[{i}/{len(distinct)}] {scene} {text}, t_end {p.t_end:.3g}")
             path = runs / run_file_name(settings, scene)
-            try:
-                run, prepared = run_md(p, path, cache=cache, quiet=quiet, reuse=reuse)
-            except MDRunFailed as err:
-                failed.append({"scene": scene, "settings": text, "message": err.reason})
-                announce(f"    failed, left out: {err.reason}")
-                break
-            found = {**measure(run, scene), "settings": text}
-            measured[(text, scene)] = found
-            entry = {
-                "scene": scene,
-                "settings": text,
-                "file": str(path),
-                "wall_s": run.wall_time_s,
-                "t_end": p.t_end,
-                "cost": run.wall_time_s / p.t_end,
-                "packing_s": _preparation_time(p, cache),
-                "packing_prepared_now": prepared,
-                "regime": found["regime"],
-            }
+            tasks.append(((text, scene), p, path, cache, quiet, reuse, scene, text))
+    measured: dict[tuple[str, str], Run] = {}
+    record_runs, failed = [], []
+    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
+        for i, (key, found, error) in enumerate(pool.map(_run_task, tasks), 1):
+            text, scene = key
+            if found is None:
+                failed.append({"scene": scene, "settings": text, "message": error})
+                announce(f"[{i}/{len(tasks)}] {scene} {text}: failed, left out: {error}")
+                continue
+            run, entry = found
+            stats = slip_statistics(run)
+            entry["regime"] = stats["regime"]
             if scene == "stick-slip":
-                entry["slips"] = int(found["statistics"]["n_slips"])
+                entry["slips"] = int(stats["n_slips"])
+            measured[key] = run
             record_runs.append(entry)
             announce(
-                f"    {run.wall_time_s:.1f} s, {entry['cost']:.3f} s per time unit"
-                + (f", packing prepared in {entry['packing_s']:.0f} s" if prepared else "")
-                + f"; {found['regime']}"
+                f"[{i}/{len(tasks)}] {scene} {text}: {run.wall_time_s:.1f} s, "
+                f"{entry['cost']:.3f} s per time unit; {entry['regime']}"
                 + (f", {entry['slips']} slips" if "slips" in entry else "")
             )
-    ran = [r for r in accepted if (settings_text(r.settings), SCENES[-1]) in measured]
+
+    def complete(res: Resolution) -> bool:
+        return all(
+            (settings_text(s), scene) in measured
+            for s in replica_settings(study, res)
+            for scene in SCENES
+        )
+
+    ran = [r for r in accepted if complete(r)]
     if not ran:
         raise RuntimeError(f"every MD run of the study failed: {failed}")
     rows = []
     for scene in SCENES:
         answers = {
-            (r.knob, r.knob_value): measured[(settings_text(r.settings), scene)]["observables"]
+            (r.knob, r.knob_value): pooled_answers(
+                [measured[(settings_text(s), scene)] for s in replica_settings(study, r)], scene
+            )
             for r in ran
         }
         rows += series_rows(scene_name(scene), ran, answers)
-    stick_slip = [found for (_, scene), found in measured.items() if scene == SCENES[0]]
-    most = max(stick_slip, key=lambda found: found["statistics"]["n_slips"])
+    slips = {key: slip_statistics(run) for key, run in measured.items() if key[1] == SCENES[0]}
+    most = max(slips, key=lambda key: slips[key]["n_slips"])
     record = {
         "refused": refused,
         "failed": failed,
         "runs": record_runs,
-        "convergence_run": most["settings"],
-        "convergence": convergence_with_slips(most["statistics"]),
+        "replicas": study.replicas,
+        "convergence_run": most[0],
+        "convergence": convergence_with_slips(slips[most]),
         "seed_scatter": seed_scatter(rows),
     }
     return rows, record

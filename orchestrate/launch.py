@@ -12,6 +12,18 @@ uses OpenMP threads per rank. Long runs write checkpoints (restart files beside 
 a run at the next chunk with a checkpoint and exit status 128 + the signal's number; a run
 is continued from its checkpoint (``resume``) in a fresh process, or a new run (another V0,
 say) started from a run's final state (``from_state``).
+
+Test hook: ``STICKSLIP_TEST_SIGNAL_AFTER_CHECKPOINT=K:SIGNAL[:TARGET]`` in the environment
+makes rank 0 send SIGNAL (``SIGINT``, ``SIGTERM`` or ``SIGKILL``) right after the run file of
+the K-th checkpoint this process writes (K >= 1) is written, before the older restart files
+are removed (:class:`SignalHook`). TARGET is ``self`` (default: rank 0's own process),
+``launcher`` (the ``stickslip md`` process that started ``mpirun``; rank 0 itself on one
+rank) or ``group`` (the launcher's process group, as Ctrl-C in a terminal). Unless it killed
+itself, rank 0 then waits until a stop signal has reached it (sent or forwarded), so the run
+stops at the next chunk: its run file and restart file end at exactly the K-th checkpoint's
+step plus one contact sample (``n_sample``). SIGKILL to ``self`` leaves the K-th
+checkpoint's run file and both its restart file and the one before. The fault tests use it
+to stop runs at known steps instead of racing the clock; no user sets it.
 """
 
 from __future__ import annotations
@@ -21,6 +33,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +43,11 @@ from stickslip.orchestrate.checkpoint import CheckpointError, SavedRun
 from stickslip.orchestrate.parameters import MDParameters
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+TEST_SIGNAL_HOOK = "STICKSLIP_TEST_SIGNAL_AFTER_CHECKPOINT"  # the test hook (module docstring)
+HOOK_SIGNALS = ("SIGINT", "SIGTERM", "SIGKILL")
+HOOK_TARGETS = ("self", "launcher", "group")
+LAUNCHER_PID = "STICKSLIP_LAUNCHER_PID"  # set for the ranks by a launcher when the hook is set
+HOOK_WAIT_S = 120.0  # longest wait for the stop signal to come back to rank 0 [s]
 RESTART_EVERY = 200_000  # steps between checkpoints: ~16 time units at the default dt
 # parameters that a run from a saved state takes from it: the packing, the plate, the spring
 KEPT_FROM_STATE = (*MDParameters.PACKING_FIELDS, "kappa", "preload", "Delta_start")
@@ -204,6 +222,76 @@ class StopSignals:
             signal.signal(s, handler)
 
 
+@dataclass(frozen=True)
+class SignalHook:
+    """The test hook (module docstring): send ``signal`` to ``target`` after checkpoint
+    ``checkpoint``.
+
+    Attributes
+    ----------
+    checkpoint : int
+        Which checkpoint of this process (1: its first) sends the signal, once its run file is
+        written.
+    signal : signal.Signals
+        SIGINT, SIGTERM or SIGKILL.
+    target : str
+        ``self``, ``launcher`` or ``group``.
+    """
+
+    checkpoint: int
+    signal: signal.Signals
+    target: str = "self"
+
+    @classmethod
+    def from_environment(cls) -> SignalHook | None:
+        """The hook that ``STICKSLIP_TEST_SIGNAL_AFTER_CHECKPOINT`` asks for, or None.
+
+        Raises
+        ------
+        ParameterError
+            If the variable's value is not ``K:SIGNAL[:TARGET]`` with K >= 1 and SIGNAL and
+            TARGET among the valid ones.
+        """
+        text = os.environ.get(TEST_SIGNAL_HOOK)
+        if not text:
+            return None
+        words = text.split(":")
+        valid = (
+            f"valid: K:SIGNAL[:TARGET], K >= 1, SIGNAL one of {', '.join(HOOK_SIGNALS)}, "
+            f"TARGET one of {', '.join(HOOK_TARGETS)}"
+        )
+        target = words[2] if len(words) == 3 else "self"
+        if (
+            len(words) not in (2, 3)
+            or not words[0].isdigit()
+            or int(words[0]) < 1
+            or words[1] not in HOOK_SIGNALS
+            or target not in HOOK_TARGETS
+        ):
+            raise ParameterError([f"{TEST_SIGNAL_HOOK} = {text!r}; {valid}"])
+        return cls(int(words[0]), signal.Signals[words[1]], target)
+
+    def fire(self, signals: StopSignals) -> None:
+        """Send the signal; unless it ends this process, wait until ``signals`` has caught a
+        stop signal (or HOOK_WAIT_S has passed, which is said on stderr)."""
+        launcher = int(os.environ.get(LAUNCHER_PID, os.getpid()))
+        if self.target == "self":
+            os.kill(os.getpid(), self.signal)
+        elif self.target == "launcher":
+            os.kill(launcher, self.signal)
+        else:
+            os.killpg(os.getpgid(launcher), self.signal)
+        end = time.monotonic() + HOOK_WAIT_S
+        while not signals.received and time.monotonic() < end:
+            time.sleep(0.001)
+        if not signals.received:
+            print(
+                f"stickslip md: {TEST_SIGNAL_HOOK}: no stop signal reached rank 0 within "
+                f"{HOOK_WAIT_S:g} s of sending {self.signal.name} to {self.target}",
+                file=sys.stderr,
+            )
+
+
 def _end_with_parent() -> None:
     """In a child process: have Linux send it SIGTERM when its parent dies (a launcher
     killed outright then still stops its ranks cleanly, with a checkpoint)."""
@@ -235,7 +323,10 @@ def _launch_ranks(launch: Launch, signals: StopSignals) -> int:
     """Run this command again under mpirun on ``launch.np`` ranks; its exit status."""
     command = [str(Path(sys.executable).parent / "mpirun"), "-np", str(launch.np)]
     command += [sys.executable, "-m", "stickslip.cli", *launch.argv]
-    signals.child = subprocess.Popen(command, preexec_fn=_end_with_parent)
+    env = None
+    if os.environ.get(TEST_SIGNAL_HOOK):  # the test hook's "launcher" target: this process
+        env = {**os.environ, LAUNCHER_PID: str(os.getpid())}
+    signals.child = subprocess.Popen(command, preexec_fn=_end_with_parent, env=env)
     status = signals.child.wait()
     return 128 + signals.received if signals.received else status
 
@@ -263,6 +354,8 @@ def run_to_file(
     if launch.np > 1 and not mpirun.exists():
         raise ParameterError([f"np = {launch.np}: no mpirun beside {sys.executable}"])
     out = launch.out
+    hook = SignalHook.from_environment()
+    checkpoints = 0  # written by this process (counted for the test hook)
 
     def tell(text: str) -> None:
         if mpi.rank() == 0:
@@ -299,10 +392,14 @@ def run_to_file(
             partial = trajectory.with_name(f".{trajectory.name}.partial")
 
             def write(run) -> None:
+                nonlocal checkpoints
                 run.attrs["command_resumed" if launch.resume else "command"] = command
                 if p.dump_steps and run.complete:
                     run.attrs["trajectory"] = trajectory.name
                 write_run(out, run)
+                checkpoints += 1
+                if hook is not None and checkpoints == hook.checkpoint:
+                    hook.fire(signals)
 
             run = run_md(
                 p,

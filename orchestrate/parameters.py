@@ -15,6 +15,38 @@ frictionless packing and finds its energy error within 5 % of the initial kineti
 5 time units up to dt = t_c/25 and above it from t_c/20 on (table in docs/md.md). The same
 resolution is asked of the plate on its spring: a period 2 pi sqrt(m/kappa) of at least
 2 x 25 steps.
+
+These rules keep the preparation (:mod:`stickslip.orchestrate.packing`) from failing after it
+has started; each was found by the search of ``tests/orchestrate/test_md_extremes.py`` and
+measured on packings of 60 grains under Lx = 20 (ke_tol = 1e-5):
+
+* the plate mass m is at most 400: at m = 800 (kn = 2e5, mu = 5) the plate did not settle
+  in 400 time units, bursts of motion starting again and again;
+* the contacts must hold the load: the bottom row carries the plate and the layer, m plus
+  the grains' weight per length W, so its contacts overlap by about (m + W)/kn, at most 5 %
+  of the smallest grain diameter: from about 0.3 d_p grains were pressed through the bottom
+  row (lost atoms), from about 0.1 the plate did not settle in 100 time units;
+* the plate must settle within the checks allowed, settle_chunk x settle_chunks: the time it
+  took, from 11 (m = 20, kn = 2e5) to 239 time units (m = 800, kn = 2e4), grows with m and
+  falls with kn; at m = 200 it was longest at mu = 10 (of mu = 0, 0.1, 0.5, 2, 5, 10), where
+  206 (m/200)^0.8 (kn/2e4)^-0.27 matched it within 2 % at m = 100 ... 400, kn = 2e4 ... 2e5
+  and overestimated it by 17 to 23 % at m = 20, kn = 4e3 and m = 200, kn = 2e6 (light plates
+  on stiff contacts took up to 1.2 times it: 21 at m = 20, kn = 2e5, mu = 0). The estimate
+  used, 20 + 250 (m/200)^0.8 (kn/2e4)^-0.27, is above every time measured at m <= 400
+  (polydispersity 0 to 0.49, gamma_n 12.5 to 200). Undamped contacts are outside it: with
+  gamma_n = 0 (mu = 0.5, m = 200, kn = 2e4) the plate took 471, 1.7 times the estimate.
+  Frictionless grains (mu = 0) in a thin monodisperse layer kept sliding long after the plate
+  stopped: 41 grains under Lx = 20 took 44, 158 and 214 time units (seeds 2, 3, 1; the
+  estimate 41), 80 grains 36, mu = 0.001 42, polydispersity 0.2 26; so below mu = 0.001 the
+  estimate is taken 6 times. With neither damping nor friction (gamma_n = mu = 0) nothing dissipates
+  and the grains never settle: refused.
+
+A friction coefficient between 0 and 1e-12 is refused too: LAMMPS caps a contact's tangential
+force at mu |F_n| by rescaling its stored tangential displacement, which at such mu is
+round-off, so the restart file does not give back the tangential forces (measured on 21
+grains under Lx = 10 and 60 under Lx = 20: mu = 1e-16 and above ran; at 1e-20, 1e-25, 1e-30
+and 5.9e-33 the sums came back off by up to 24 % and the run was refused, "LAMMPS did not
+restore the contact history").
 """
 
 from __future__ import annotations
@@ -22,6 +54,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import sys
 from dataclasses import asdict, dataclass
 
 from stickslip.core.grains import WALL_DIAMETER
@@ -33,6 +66,15 @@ DT_LIMIT_FACTOR = 25.0  # dt above t_c / DT_LIMIT_FACTOR is refused (energy boun
 SETTLED_FRACTION = 0.8  # area fraction of a settled layer (measured, docs/md.md)
 MIN_LAYER_DEPTH = 2.0  # a thinner layer leaves the plate on the bottom row [d_p]
 T_END_MAX = 1e6  # longest run [sqrt(d_p/g)]
+PLATE_MASS_MAX = 400.0  # heavier plates did not settle (m = 800, mu = 5; module docstring)
+MAX_OVERLAP = 0.05  # largest static overlap of the bottom row, (m + W)/kn, over d_lo
+# the plate's settling time, 20 + 250 (m/200)^0.8 (kn/2e4)^-0.27 (module docstring)
+SETTLE_BASE, SETTLE_SCALE, SETTLE_M_EXP, SETTLE_KN_EXP = 20.0, 250.0, 0.8, -0.27
+MU_MIN = 1e-12  # smallest friction coefficient above 0 (docstring: round-off in the history)
+FRICTIONLESS_SETTLING = 6.0  # at mu = 0 the layer settled up to 5.2 times slower (docstring)
+FRICTIONLESS_MU = 1e-3  # below this mu the layer counts as frictionless (measured at 0, 1e-3)
+# numbers derived from the parameters that the decks are written with
+DECK_NUMBERS = ("dt", "kt", "gamma_t", "M", "K", "Delta0", "d_lo", "d_hi")
 
 
 def collision_time(kn: float, gamma_n: float, m_eff: float) -> float:
@@ -71,7 +113,9 @@ class MDParameters:
     V0 : float
         Pulling speed of the spring's far end. Units: sqrt(g d_p). Default 0.01.
     m : float
-        Plate mass per unit length, M/Lx. Units: m_p/d_p. Default 20 (the paper).
+        Plate mass per unit length, M/Lx. Units: m_p/d_p. Default 20 (the paper); at most
+        400, and only as heavy as the contacts hold and the settling checks allow (module
+        docstring).
     kappa : float
         Spring stiffness per unit length, K/Lx. Units: m_p g/d_p^2. Default 2.7 (the paper).
     preload : float
@@ -108,17 +152,18 @@ class MDParameters:
         whole number of the one before). Units: sqrt(d_p/g).
     bin_width : float
         Height of the profile bins. Units: d_p.
-    dump_every : int
+    dump_interval : float
         Write the atoms (id, type, mass, radius, position, velocity) to a LAMMPS ``dump
-        custom`` trajectory every this many contact samples, i.e. every ``dump_every``
-        ``sample_interval``, on the steps where the profiles are sampled (read by
-        :mod:`stickslip.analysis.trajectory`). Default 0: no trajectory.
+        custom`` trajectory every this much time, rounded to a whole number of contact
+        samples (on the steps where the profiles are sampled; read by
+        :mod:`stickslip.analysis.trajectory`). Units: sqrt(d_p/g). Default 0: none.
     pour_fraction : float
         Area fraction of the cloud of poured grains (preparation).
     ke_tol : float
         Settled when the kinetic energy per grain falls below this [m_p g d_p].
     settle_chunk, settle_chunks : float, int
-        Time between settling checks [sqrt(d_p/g)], and the most checks per stage.
+        Time between settling checks [sqrt(d_p/g)], and the most checks per stage; their
+        product must exceed the plate's estimated settling time (:attr:`plate_settling_time`).
     Delta_start : float or None
         Spring deflection at t = 0 carried over from another run's final state
         (``stickslip md --from-state``) [d_p]; None: set by ``preload``, which must then be 0.
@@ -157,8 +202,17 @@ class MDParameters:
         raise_problems(self.problems())
 
     # ------------------------------------------------------------ validation
-    def problems(self) -> list[str | None]:
+    def problems(self) -> list[str]:
         """Every out-of-range parameter, one line each (empty list: all valid)."""
+        found = [_subnormal(name, value) for name, value in asdict(self).items()]
+        found = [p for p in found if p] + self._range_problems()
+        if not found:  # the numbers the decks are written with, derived from these
+            derived = self.run_parameters()
+            found = [_subnormal(name, derived[name], derived=True) for name in DECK_NUMBERS]
+        return [p for p in found if p]
+
+    def _range_problems(self) -> list[str]:
+        """The parameters outside their ranges, and combinations that cannot run."""
         contact_inputs = [
             in_range("polydispersity", self.polydispersity, 0.0, 0.5, high_open=True),
             in_range("kn", self.kn, 0.0, 1e9, low_open=True),
@@ -170,7 +224,7 @@ class MDParameters:
             positive("profile_interval", self.profile_interval),
         ]
         plate_inputs = [
-            in_range("m", self.m, 0.0, 1e6, low_open=True),
+            in_range("m", self.m, 0.0, PLATE_MASS_MAX, low_open=True),
             in_range("kappa", self.kappa, 0.0, 1e6, low_open=True),
             in_range("Lx", self.Lx, 5 * WALL_DIAMETER, 1e4),
             in_range("dt_factor", self.dt_factor, DT_LIMIT_FACTOR, 1e4),
@@ -186,6 +240,7 @@ class MDParameters:
                 in_range("kt_ratio", self.kt_ratio, 0.0, 1.0),
                 in_range("gamma_t_ratio", self.gamma_t_ratio, 0.0, 1.0),
                 in_range("mu", self.mu, 0.0, 10.0),
+                _tiny_friction(self.mu),
                 in_range("t_end", self.t_end, 0.0, T_END_MAX, low_open=True),
                 _integer("seed", self.seed, 1, 2**31 - 2),
                 positive("V_tr", self.V_tr),
@@ -208,6 +263,7 @@ class MDParameters:
         found += self._layer_problems()
         if any(contact_inputs) or any(plate_inputs):
             return [p for p in found if p]
+        found += self._settling_problems()
         t_c = self.collision_time
         if math.isinf(t_c):
             critical = 2 * math.sqrt(self.kn / self.m_eff_min)
@@ -256,6 +312,57 @@ class MDParameters:
             f"[{fewest}, 100000] for this Lx"
         ]
 
+    def _settling_problems(self) -> list[str | None]:
+        """A layer that cannot settle: no dissipation, contacts too soft for the load, or a
+        plate slower to settle than the checks allow (measured rules, module docstring)."""
+        found: list[str | None] = []
+        if self.gamma_n == 0 and self.mu == 0:
+            found.append(
+                f"gamma_n = {self.gamma_n!r} with mu = {self.mu!r}: neither damping nor "
+                "friction dissipates energy, so the grains never settle; valid range "
+                "(0, 1e6] for gamma_n when mu = 0"
+            )
+        if self._layer_problems() or in_range("mu", self.mu, 0.0, 10.0):
+            return found
+        budget = [
+            positive("settle_chunk", self.settle_chunk),
+            _integer("settle_chunks", self.settle_chunks, 1, 100_000),
+        ]
+        load = self.m + self.layer_weight
+        kn_min = load / (MAX_OVERLAP * self.d_lo)
+        if self.kn < kn_min:
+            found.append(
+                f"kn = {self.kn!r} under the plate and the layer (m + W = {load:.4g} m_p g/d_p) "
+                f"overlaps the bottom row's contacts by about {load / self.kn:.2g} d_p, over "
+                f"{MAX_OVERLAP:g} of the smallest grain diameter {self.d_lo:g} (grains are "
+                f"pressed through the floor from ~0.3 d_p); valid range [{kn_min:.4g}, 1e9] "
+                "for this m and layer"
+            )
+        elif not any(budget):
+            allowed = self.settle_chunk * self.settle_chunks
+            needed = self.plate_settling_time
+            if needed > allowed:
+                found.append(self._settling_text(needed, allowed))
+        return found
+
+    def _settling_text(self, needed: float, allowed: float) -> str:
+        """The problem of a plate that would not settle within ``allowed`` time units."""
+        factor = FRICTIONLESS_SETTLING if self.mu < FRICTIONLESS_MU else 1.0
+        room = (allowed / factor - SETTLE_BASE) / SETTLE_SCALE
+        m_max = 200.0 * (room / (self.kn / 2e4) ** SETTLE_KN_EXP) ** (1 / SETTLE_M_EXP)
+        valid = (
+            f"valid range (0, {min(m_max, PLATE_MASS_MAX):.4g}] for this kn"
+            if room > 0
+            else "no m settles within that"
+        )
+        frictionless = f" and mu = {self.mu!r}" if self.mu < FRICTIONLESS_MU else ""
+        return (
+            f"m = {self.m!r} with kn = {self.kn:g}{frictionless}: the plate takes about "
+            f"{needed:.3g} time units to settle on the layer (measured estimate, "
+            f"stickslip.orchestrate.parameters), beyond settle_chunk x settle_chunks = "
+            f"{allowed:g}; {valid}, or raise settle_chunks"
+        )
+
     def _spring_problem(self) -> str | None:
         """The plate on its spring resolved by fewer than 2 DT_LIMIT_FACTOR steps a period."""
         period = 2 * math.pi * math.sqrt(self.m / self.kappa)
@@ -289,6 +396,20 @@ class MDParameters:
     def layer_depth_estimate(self) -> float:
         """Depth of the settled layer, grains x grain area / (Lx x SETTLED_FRACTION) [d_p]."""
         return self.grains * self.grain_area / (self.Lx * SETTLED_FRACTION)
+
+    @property
+    def layer_weight(self) -> float:
+        """Weight of the grains per unit length, grains x <d^2> / Lx [m_p g/d_p] (a grain of
+        diameter d has mass d^2)."""
+        return self.grains * (1.0 + self.polydispersity**2 / 3.0) / self.Lx
+
+    @property
+    def plate_settling_time(self) -> float:
+        """Estimated time the plate and the layer under it take to settle in the preparation
+        [sqrt(d_p/g)]: 20 + 250 (m/200)^0.8 (kn/2e4)^-0.27, 6 times that below mu = 0.001
+        (measured, module docstring)."""
+        core = SETTLE_SCALE * (self.m / 200.0) ** SETTLE_M_EXP * (self.kn / 2e4) ** SETTLE_KN_EXP
+        return (SETTLE_BASE + core) * (FRICTIONLESS_SETTLING if self.mu < FRICTIONLESS_MU else 1.0)
 
     @property
     def m_eff_min(self) -> float:
@@ -435,6 +556,30 @@ class MDParameters:
                 base = cls(**{**fields, "dump_interval": 0.0})
                 fields["dump_interval"] = samples * base.n_sample * base.time_step
         return cls(**fields)
+
+
+def _subnormal(name: str, value: object, derived: bool = False) -> str | None:
+    """Problem text if ``value`` is a float too small to be a normal double (0 < |value| <
+    2.2e-308): LAMMPS reads deck numbers with std::stod, which throws on them, and the
+    process aborts (found by tests/orchestrate/test_md_extremes.py: V0 = 2.2e-311)."""
+    if not isinstance(value, float) or value == 0 or not abs(value) < sys.float_info.min:
+        return None
+    what = " (derived from the parameters)" if derived else ""
+    return (
+        f"{name} = {value!r}{what} is a subnormal number, which LAMMPS cannot read; valid "
+        f"range: 0 or a magnitude of at least {sys.float_info.min!r}"
+    )
+
+
+def _tiny_friction(mu: object) -> str | None:
+    """Problem text if 0 < ``mu`` < MU_MIN, where the contact history is round-off."""
+    if not isinstance(mu, float | int) or not 0 < mu < MU_MIN:
+        return None
+    return (
+        f"mu = {mu!r}: a friction coefficient this small leaves the contacts' tangential "
+        f"history to round-off, which the restart files do not give back; valid range: 0 "
+        f"or [{MU_MIN:g}, 10]"
+    )
 
 
 def _integer(name: str, value: object, low: int, high: int) -> str | None:

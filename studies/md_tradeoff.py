@@ -50,6 +50,7 @@ def main(argv: list[str] | None = None) -> int:
         help="read complete run files already in --runs with the same parameters instead of "
         "running them again (their costs are those measured when they ran)",
     )
+    parser.add_argument("--jobs", type=int, default=1, help="MD runs at once (default 1)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     args = parser.parse_args(argv)
     if args.out.exists() and not args.out.is_dir():
@@ -63,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         cache=args.cache,
         reuse=args.reuse,
         quiet=args.quiet,
+        jobs=args.jobs,
         announce=say,
     )
     record["provenance"] = {

@@ -1,19 +1,18 @@
 """Shared test setup: a non-interactive matplotlib backend, a seeded generator, LAMMPS (or a
 skip), and the MD tests' small scene: one small packing (120 grains, Lx = 40) per test session,
-the command line, and a way to wait for a running command's checkpoints."""
+the command line, and runs stopped by a signal at a known checkpoint (the test hook of
+:mod:`stickslip.orchestrate.launch`), so that no test races the clock."""
 
+import math
 import os
-import re
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import matplotlib
 import numpy as np
 import pytest
 
-from stickslip.orchestrate.launch import options_for
+from stickslip.orchestrate.launch import TEST_SIGNAL_HOOK, options_for
 from stickslip.orchestrate.parameters import MDParameters
 
 matplotlib.use("Agg")
@@ -72,26 +71,34 @@ def md_command(small_cache):
     return command
 
 
-def checkpoint_steps(run_file: Path) -> list[int]:
-    """Steps of the restart files beside ``run_file``."""
-    pattern = re.compile(re.escape(run_file.name) + r"\.(\d+)\.restart$")
-    found = (pattern.match(f.name) for f in run_file.parent.iterdir())
-    return sorted(int(m.group(1)) for m in found if m)
+class StopHook:
+    """Runs stopped at a known step through launch's test hook
+    (``STICKSLIP_TEST_SIGNAL_AFTER_CHECKPOINT``)."""
+
+    @staticmethod
+    def env(k: int, signal_name: str, target: str = "self") -> dict[str, str]:
+        """The environment of a ``stickslip md`` process whose rank 0 sends ``signal_name``
+        to ``target`` right after its ``k``-th checkpoint's run file is written."""
+        return {**os.environ, TEST_SIGNAL_HOOK: f"{k}:{signal_name}:{target}"}
+
+    @staticmethod
+    def every(p: MDParameters, restart_every: int) -> int:
+        """Steps between checkpoints: ``restart_every`` rounded up to whole contact samples."""
+        return p.n_sample * math.ceil(restart_every / p.n_sample)
+
+    @classmethod
+    def checkpoint_step(cls, p: MDParameters, restart_every: int, k: int) -> int:
+        """Step of a fresh run's ``k``-th checkpoint."""
+        return k * cls.every(p, restart_every)
+
+    @classmethod
+    def stop_step(cls, p: MDParameters, restart_every: int, k: int) -> int:
+        """Step at which a stop signal sent after checkpoint ``k`` ends the run: the next
+        chunk (one contact sample later), where its last checkpoint is written."""
+        return cls.checkpoint_step(p, restart_every, k) + p.n_sample
 
 
-@pytest.fixture
-def wait_for_checkpoint():
-    """``wait_for_checkpoint(proc, run_file, step)``: wait until the running ``proc`` has
-    written its run file and a checkpoint at ``step`` or later (fails if it ends first)."""
-
-    def wait(proc: subprocess.Popen, run_file: Path, step: int = 1, timeout: float = 120.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            assert proc.poll() is None, "the run ended before the checkpoint"
-            steps = checkpoint_steps(run_file)
-            if run_file.exists() and steps and steps[-1] >= step:
-                return steps[-1]
-            time.sleep(0.01)
-        raise AssertionError(f"no checkpoint at step {step} after {timeout} s")
-
-    return wait
+@pytest.fixture(scope="session")
+def stop_hook() -> type[StopHook]:
+    """:class:`StopHook`: the hook's environment and the steps where the run stops."""
+    return StopHook

@@ -11,6 +11,7 @@ import pytest
 from stickslip.analysis.statistics import convergence
 from stickslip.campaigns import md_tradeoff
 from stickslip.campaigns.tradeoff import Resolution
+from stickslip.core.runformat import read_run
 from stickslip.core.tradetable import read_table, write_table
 
 STATISTICS = ("period", "slip_duration", "onset_stress_ratio", "deflection_drop", "v_max")
@@ -40,14 +41,24 @@ def test_quick_study_refuses_the_large_step_and_costs_grow_with_grains(quick, tm
     assert "a step above t_c/25 is refused" in refused["message_as_dt"]
     assert not [r for r in rows if r["knob"] == "dt_factor" and r["knob_value"] == 10.0]
     assert {r["knob_value"] for r in rows if r["knob"] == "dt_factor"} == {50.0}
-    # the cost per simulated time unit grows with the number of grains, in both scenes
+    # the cost: each row carries its run's own measured seconds per simulated time unit (wall
+    # clock, so never compared between runs here); the work per time unit is deterministic:
+    # every step run, and twice the grain-steps at twice the grains, in both scenes
+    for entry in record["runs"]:
+        run = read_run(entry["file"])
+        assert entry["wall_s"] == run.wall_time_s > 0
+        assert entry["cost"] == entry["wall_s"] / entry["t_end"]
+        assert run.attrs["steps_run"] == run.parameters["n_steps"] > 0
     for scene in ("stick-slip V0=0.1 kappa=10 preload=0.25", "sliding V0=1 kappa=10 preload=0.25"):
-        cost = {
-            r["knob_value"]: r["cost"]
-            for r in rows
-            if r["scene"] == scene and r["knob"] == "grains"
-        }
-        assert cost[120.0] > cost[60.0] > 0
+        mine = [r for r in rows if r["scene"] == scene and r["knob"] == "grains"]
+        assert all(r["cost"] == r["wall_s"] / r["t_span"] > 0 for r in mine)
+        work = {}
+        for entry in record["runs"]:
+            run = read_run(entry["file"])
+            if entry["scene"] == scene.split()[0] and run.parameters["dt_factor"] == 50.0:
+                work[run.attrs["grains"]] = run.attrs["grains"] * run.attrs["steps_run"]
+                work[run.attrs["grains"]] /= run.parameters["t_end"]
+        assert work[120] == pytest.approx(2 * work[60], rel=1e-12) and work[60] > 0
     # the grain series is measured against its finest setting, 120 grains
     sliding = {
         r["knob_value"]: r

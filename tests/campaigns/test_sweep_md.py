@@ -1,6 +1,7 @@
 """MD sweeps: each point after the first continues the sheared state of the one before
 (``stickslip md --from-state``), and a sweep started again reruns nothing."""
 
+import sys
 from dataclasses import asdict
 
 import pytest
@@ -40,11 +41,20 @@ def test_md_chain_continues_the_sheared_state_and_resumes(small, small_cache, tm
     assert mtimes == [(tmp_path / "points" / f"{r['key']}.h5").stat().st_mtime_ns for r in rows]
 
 
-def test_md_options_are_checked_before_any_work(small, small_cache, tmp_path):
+def test_md_options_are_checked_before_any_work(small, tmp_path, monkeypatch):
+    """Needs no LAMMPS (hidden here, and the preparation made to fail the test)."""
+
+    def forbidden(*_args, **_kwargs):
+        raise AssertionError("work started despite bad input")
+
+    monkeypatch.setitem(sys.modules, "lammps", None)
+    for name in ("lammps_loader.load_lammps", "packing.load_lammps", "packing.ensure_packing"):
+        monkeypatch.setattr(f"stickslip.orchestrate.{name}", forbidden)
+    cache = tmp_path / "cache"
     with pytest.raises(ParameterError, match="colour = 1.0: model 'md' has no such setting"):
-        _spec(small, small_cache, settings={"colour": 1.0})
+        _spec(small, cache, settings={"colour": 1.0})
     with pytest.raises(ParameterError, match="grains"):
-        _spec(small, small_cache, settings={"grains": -5.0})
+        _spec(small, cache, settings={"grains": -5.0})
     with pytest.raises(ParameterError, match="model 'reduced' has no such setting"):
-        _spec(small, small_cache, model="reduced")
+        _spec(small, cache, model="reduced")
     assert not any(tmp_path.iterdir())

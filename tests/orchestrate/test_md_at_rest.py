@@ -1,4 +1,5 @@
-"""The at-rest acceptance check at a small size (300 grains, Lx = 40, a layer ~7 deep)."""
+"""The at-rest acceptance check at a small size (300 grains, Lx = 40, a layer ~7 deep), in the
+default run (CI's budget holds it)."""
 
 import json
 import subprocess
@@ -9,7 +10,6 @@ import pytest
 pytestmark = pytest.mark.usefixtures("lammps")  # skipped without LAMMPS, failed in CI
 
 
-@pytest.mark.slow
 def test_at_rest_the_plate_stays_the_stress_is_hydrostatic_and_the_layer_stuck(tmp_path):
     """Force balance of everything above a cut: P(y) = W(y) within 10 % (issue 3); the plate
     moves by less than 0.01 d_p; rho >= 0.9 in every profile."""

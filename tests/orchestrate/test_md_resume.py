@@ -8,6 +8,7 @@ less than their block standard errors (at V0 = 0.5 the spread of V switched betw
 0.23 from run to run, far beyond its block error: not a scene for this comparison).
 """
 
+import math
 import shutil
 import signal
 import subprocess
@@ -31,20 +32,23 @@ def restart_files(run_file) -> list[str]:
     return sorted(f.name for f in run_file.parent.glob(f"{run_file.name}.*.restart"))
 
 
-def interrupt(command, run_file, wait_for_checkpoint, step: int = 1) -> float:
-    """Start ``command``, SIGTERM it once it has a checkpoint at ``step`` or later; the time
-    its run file then ends at."""
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    wait_for_checkpoint(proc, run_file, step)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 128 + signal.SIGTERM, err
-    return float(read_run(run_file).series.t[-1])
+def interrupt(command, run_file, p, stop_hook, restart_every: int, k: int = 1) -> float:
+    """Run ``command`` (checkpoints every ``restart_every`` steps), SIGTERMed by itself after
+    its ``k``-th checkpoint (launch's test hook); the run file must end one contact sample
+    later, at the stop's checkpoint. Returns that time."""
+    done = subprocess.run(
+        command, capture_output=True, text=True, timeout=600, env=stop_hook.env(k, "SIGTERM")
+    )
+    assert done.returncode == 128 + signal.SIGTERM, done.stderr
+    step = stop_hook.stop_step(p, restart_every, k)
+    cut = read_run(run_file)
+    assert not cut.complete and Checkpoint.from_json(cut.attrs["checkpoint_json"]).step == step
+    assert len(cut.series.t) == step // p.n_series + 1
+    assert cut.series.t[-1] == pytest.approx(step * p.time_step, rel=1e-9)
+    return float(cut.series.t[-1])
 
 
-def test_an_interrupted_run_goes_on_where_it_stopped(
-    small, md_command, wait_for_checkpoint, tmp_path
-):
+def test_an_interrupted_run_goes_on_where_it_stopped(small, md_command, stop_hook, tmp_path):
     """The joined run has the uninterrupted run's times, rows and profile times; it is that
     run up to the cut (same seed, same checkpoints) and stays within 1e-4 of it for a while
     after it (a run without its contact history would be ~1e-2 off within 0.05)."""
@@ -52,13 +56,10 @@ def test_an_interrupted_run_goes_on_where_it_stopped(
     every = ["--restart-every", "2000"]
     whole_file, joined_file = tmp_path / "whole.h5", tmp_path / "joined.h5"
     assert run(md_command(p, "--out", str(whole_file), *every)).returncode == 0
+    # stopped after the first checkpoint (2 contact samples), at 3 samples of 300
     t_cut = interrupt(
-        md_command(p, "--out", str(joined_file), *every),
-        joined_file,
-        wait_for_checkpoint,
-        2 * p.n_sample,
+        md_command(p, "--out", str(joined_file), *every), joined_file, p, stop_hook, 2000
     )
-    assert t_cut < p.t_end - 1.0  # stopped well before the end
     done = run(md_command(None, "--resume", str(joined_file)))
     assert done.returncode == 0, done.stderr
     whole, joined = read_run(whole_file), read_run(joined_file)
@@ -94,25 +95,27 @@ def assert_same_statistics(a, b, quantities, t_min: float = 5.0) -> None:
         assert (d_mean if what == "mean" else d_spread) <= 3.0, (what, sa, sb)
 
 
-def joined_and_whole(p, md_command, wait_for_checkpoint, folder, t_cut_min: float):
-    """The run ``p`` uninterrupted, and stopped at t >= t_cut_min then resumed."""
+def joined_and_whole(p, md_command, stop_hook, folder, t_cut_min: float):
+    """The run ``p`` uninterrupted, and stopped after its first checkpoint at or after
+    t_cut_min, then resumed."""
     whole_file, joined_file = folder / "whole.h5", folder / "joined.h5"
     assert run(md_command(p, "--out", str(whole_file))).returncode == 0
     command = md_command(p, "--out", str(joined_file), "--restart-every", "5000")
-    t_cut = interrupt(command, joined_file, wait_for_checkpoint, round(t_cut_min / p.time_step))
-    assert t_cut_min <= t_cut < p.t_end - 5.0
+    k = math.ceil(t_cut_min / (stop_hook.every(p, 5000) * p.time_step))
+    t_cut = interrupt(command, joined_file, p, stop_hook, 5000, k)
+    assert t_cut_min <= t_cut < p.t_end - 5.0  # a sliding window on either side of the cut
     assert run(md_command(None, "--resume", str(joined_file))).returncode == 0
     return read_run(whole_file), read_run(joined_file)
 
 
 def test_the_joined_run_has_the_statistics_of_an_uninterrupted_one(
-    small, md_command, wait_for_checkpoint, tmp_path
+    small, md_command, stop_hook, tmp_path
 ):
     """After the join the runs part ways, but sigma's mean and spread and V's mean over the
     sliding window agree within three standard errors. (V's spread is not compared: from run
     to run it scattered by more than its block error, docs/md.md.)"""
     p = replace(small, t_end=25.0, **SLIDING)
-    whole, joined = joined_and_whole(p, md_command, wait_for_checkpoint, tmp_path, 10.0)
+    whole, joined = joined_and_whole(p, md_command, stop_hook, tmp_path, 10.0)
     assert_same_statistics(whole, joined, COMPARED)
     assert window_statistics(joined, "V", 5.0).mean.mean == pytest.approx(p.V0, rel=0.05)
 
@@ -166,11 +169,11 @@ def test_a_new_run_starts_from_another_runs_final_state(small, md_command, tmp_p
 
 
 def test_resume_refuses_other_parameters_and_a_wrong_or_missing_restart(
-    small, md_command, wait_for_checkpoint, tmp_path
+    small, md_command, stop_hook, tmp_path
 ):
     p = replace(small, t_end=20.0, **SLIDING)
     out, other = tmp_path / "cut.h5", tmp_path / "other.h5"
-    interrupt(md_command(p, "--out", str(out), "--restart-every", "2000"), out, wait_for_checkpoint)
+    interrupt(md_command(p, "--out", str(out), "--restart-every", "2000"), out, p, stop_hook, 2000)
     done = run(md_command(None, "--resume", str(out), "--V0", "0.2", "--kappa", "500.0"))
     assert done.returncode == 2
     assert "V0 = 0.2 differs from V0 = 1.0" in done.stderr and "kappa" not in done.stderr
@@ -197,10 +200,7 @@ def test_resume_refuses_other_parameters_and_a_wrong_or_missing_restart(
     assert "V0" not in done.stderr  # a new run from a state may take another V0
     # a restart file of another step under the checkpoint's name: refused after reading it
     interrupt(
-        md_command(p, "--out", str(other), "--restart-every", "4000"),
-        other,
-        wait_for_checkpoint,
-        3 * 4000,
+        md_command(p, "--out", str(other), "--restart-every", "4000"), other, p, stop_hook, 4000, 3
     )
     (restart,) = [f for f in tmp_path.iterdir() if f.name.startswith("cut.h5.")]
     (foreign,) = [f for f in tmp_path.iterdir() if f.name.startswith("other.h5.")]

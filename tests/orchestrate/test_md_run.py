@@ -54,6 +54,12 @@ def test_the_packing_is_prepared_once_and_then_found_in_the_cache(cache, packing
     assert not [f for f in cache.iterdir() if f.name.startswith(".")]
 
 
+def test_the_settled_area_fraction_matches_a_prepared_packing(packing):
+    """The estimate behind the grains check (test_md_validation), against the small packing's
+    measured layer."""
+    assert SMALL.layer_depth_estimate == pytest.approx(packing.layer_depth, rel=0.1)
+
+
 def test_cli_md_writes_a_run_file_that_analyze_reads(cache, packing, tmp_path, capsys):
     out = tmp_path / "run.h5"
     run_md_process(SMALL, cache, out)
@@ -125,18 +131,30 @@ def test_two_mpi_ranks_follow_the_serial_run(cache, packing, tmp_path):
 
 
 @pytest.mark.slow
-def test_openmp_threads_run_from_their_own_packing(cache, packing, tmp_path):
-    run = run_md_process(replace(SMALL, t_end=0.05), cache, tmp_path / "omp.h5", "--threads", "2")
-    assert run.attrs["omp_threads"] == 2
-    assert run.attrs["packing_key"] != packing.key
+def test_openmp_threads_run_from_their_own_packing(cache, tmp_path, monkeypatch):
+    """A run with threads prepares (and then finds) a packing of its own, the /omp pair
+    style's, beside the plain one of the same scene: LAMMPS restores the contact history
+    only into the variant that wrote it. A shallow scene (60 grains, Lx = 20) keeps the
+    preparation with threads short. Slow: two threads need two free cores (13 s here; with
+    another process holding a core, 146 s with OpenMP's spinning threads, 31 s with passive
+    waiting)."""
+    monkeypatch.setenv("OMP_WAIT_POLICY", "PASSIVE")  # the threads sleep at barriers
+    tiny = replace(SMALL, grains=60, Lx=20.0, t_end=0.05)
+    plain = ensure_packing(tiny, cache)
+    run = run_md_process(tiny, cache, tmp_path / "omp.h5", "--threads", "2")
+    assert run.attrs["omp_threads"] == 2 and run.attrs["pair_style_variant"] == "omp"
+    omp = find_packing(tiny, cache, threads=2)
+    assert omp is not None and omp.summary["style_variant"] == "omp"
+    assert run.attrs["packing_key"] == omp.key != plain.key
     assert 0.9 < run.attrs["contact_history_restored"] <= 1.0 + 1e-6
 
 
 def test_a_second_sheared_run_in_one_process_is_refused(cache, packing):
     """LAMMPS would silently drop the contact history; run_md says so instead."""
     script = (
-        "import sys; from orchestrate.packing import find_packing; "
-        "from orchestrate.parameters import MDParameters; from orchestrate.shear import run_md; "
+        "import sys; from stickslip.orchestrate.packing import find_packing; "
+        "from stickslip.orchestrate.parameters import MDParameters; "
+        "from stickslip.orchestrate.shear import run_md; "
         "p = MDParameters(grains=120, Lx=40.0, ke_tol=1e-5, settle_chunk=1.0, t_end=0.01); "
         "pk = find_packing(p, sys.argv[1]); run_md(p, pk); print('first run done'); "
         "run_md(p, pk)"

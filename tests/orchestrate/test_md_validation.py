@@ -1,20 +1,42 @@
 """``stickslip md`` refuses bad input before anything starts: one line per problem, naming
-the parameter, its value and the valid range; no packing, no LAMMPS, no file."""
+the parameter, its value and the valid range; no packing, no LAMMPS, no file.
+
+Nothing here needs LAMMPS: every test runs with it hidden (``import lammps`` fails, loading
+it raises LammpsUnavailable), and the refusals also with the preparation and LAMMPS made to
+fail the test if they start.
+"""
 
 import math
+import sys
 
 import pytest
 
 from stickslip.cli import main
 from stickslip.core.runformat import Run, Series, write_run
 from stickslip.core.validation import ParameterError
+from stickslip.orchestrate.launch import TEST_SIGNAL_HOOK
 from stickslip.orchestrate.parameters import (
     DT_LIMIT_FACTOR,
+    MAX_OVERLAP,
     MIN_LAYER_DEPTH,
     SETTLED_FRACTION,
     MDParameters,
     collision_time,
 )
+
+
+@pytest.fixture(autouse=True)
+def no_lammps(monkeypatch):
+    """LAMMPS hidden, as on a machine without it: ``import lammps`` raises ImportError and
+    loading it (also where a test before loaded it) raises LammpsUnavailable."""
+    from stickslip.orchestrate.lammps_loader import LammpsUnavailable
+
+    def unavailable():
+        raise LammpsUnavailable("hidden by the test")
+
+    monkeypatch.setitem(sys.modules, "lammps", None)
+    for module in ("lammps_loader", "packing", "engine"):
+        monkeypatch.setattr(f"stickslip.orchestrate.{module}.load_lammps", unavailable)
 
 
 @pytest.fixture
@@ -24,10 +46,10 @@ def nothing_may_start(monkeypatch):
     def forbidden(*_args, **_kwargs):
         raise AssertionError("work started despite bad input")
 
-    monkeypatch.setattr("orchestrate.packing.ensure_packing", forbidden)
-    monkeypatch.setattr("orchestrate.packing.find_packing", forbidden)
-    monkeypatch.setattr("orchestrate.lammps_loader.load_lammps", forbidden)
-    monkeypatch.setattr("orchestrate.engine.Engine.__init__", forbidden)
+    monkeypatch.setattr("stickslip.orchestrate.packing.ensure_packing", forbidden)
+    monkeypatch.setattr("stickslip.orchestrate.packing.find_packing", forbidden)
+    monkeypatch.setattr("stickslip.orchestrate.lammps_loader.load_lammps", forbidden)
+    monkeypatch.setattr("stickslip.orchestrate.engine.Engine.__init__", forbidden)
 
 
 def refused(capsys, argv: list[str]) -> list[str]:
@@ -73,14 +95,6 @@ def test_too_few_grains_for_the_box_are_refused_with_the_fewest_that_fit():
     assert MDParameters(grains=fewest, Lx=40.0).layer_depth_estimate >= MIN_LAYER_DEPTH
     with pytest.raises(ParameterError, match=f"grains = {fewest - 1} make a layer"):
         MDParameters(grains=fewest - 1, Lx=40.0)
-
-
-def test_the_settled_area_fraction_matches_a_prepared_packing(small, small_cache):
-    """The estimate behind the grains check, against the small packing's measured layer."""
-    from stickslip.orchestrate.packing import find_packing
-
-    measured = find_packing(small, small_cache).layer_depth
-    assert small.layer_depth_estimate == pytest.approx(measured, rel=0.1)
 
 
 def test_a_stiff_spring_on_a_light_plate_is_refused():
@@ -129,3 +143,73 @@ def test_resume_needs_an_md_run_file_with_a_checkpoint(nothing_may_start, capsys
     assert "records no restart file" in line
     (line,) = refused(capsys, ["--from-state", str(bare), "--out", str(tmp_path / "new.h5")])
     assert line.startswith(f"from_state = '{bare}'") and "records no restart file" in line
+
+
+def test_a_malformed_test_signal_hook_is_refused_before_work(
+    nothing_may_start, capsys, tmp_path, monkeypatch
+):
+    """launch's test hook (STICKSLIP_TEST_SIGNAL_AFTER_CHECKPOINT=K:SIGNAL[:TARGET]) says
+    what it accepts instead of stopping no run."""
+    for value in ("0:SIGTERM", "1:SIGHUP", "1:SIGTERM:mpirun", "one:SIGINT", "1"):
+        monkeypatch.setenv(TEST_SIGNAL_HOOK, value)
+        (line,) = refused(capsys, ["--out", str(tmp_path / "r.h5")])
+        assert line.startswith(f"{TEST_SIGNAL_HOOK} = {value!r}; valid: K:SIGNAL[:TARGET]")
+    assert not (tmp_path / "r.h5").exists()
+
+
+def test_layers_that_cannot_settle_are_refused_with_the_bound():
+    """The preparation's measured failures (orchestrate/parameters.py): a plate over 400,
+    contacts too soft for the load, a plate slower to settle than the checks allow, and a
+    layer with neither damping nor friction. Each line names the parameter and its bound,
+    and the bound itself is accepted."""
+    with pytest.raises(ParameterError) as err:
+        MDParameters(m=401.0)
+    assert err.value.problems == ["m = 401.0 is outside the valid range (0, 400]"]
+    # the bottom row's overlap (m + W)/kn, W the grains' weight per length
+    p = MDParameters(grains=120, Lx=40.0)
+    load = 20.0 + 120 * (1 + 0.2**2 / 3) / 40.0
+    assert p.layer_weight == pytest.approx(load - 20.0)
+    kn_min = load / (MAX_OVERLAP * 0.8)
+    with pytest.raises(ParameterError) as err:
+        MDParameters(grains=120, Lx=40.0, kn=0.99 * kn_min)
+    (line,) = err.value.problems
+    assert line.startswith(f"kn = {0.99 * kn_min!r} under the plate and the layer")
+    assert f"valid range [{kn_min:.4g}, 1e9]" in line
+    assert MDParameters(grains=120, Lx=40.0, kn=kn_min * (1 + 1e-12)).kn > kn_min
+    # the plate's settling time against settle_chunk x settle_chunks
+    slow = MDParameters(m=200.0, kn=2e4, settle_chunks=1000)
+    assert slow.plate_settling_time == pytest.approx(20.0 + 250.0)
+    with pytest.raises(ParameterError) as err:
+        MDParameters(m=200.0, kn=2e4, settle_chunk=1.0)
+    (line,) = err.value.problems
+    m_max = 200.0 * (80.0 / 250.0) ** (1 / 0.8)
+    assert line.startswith("m = 200.0 with kn = 20000: the plate takes about 270 time units")
+    assert f"beyond settle_chunk x settle_chunks = 100; valid range (0, {m_max:.4g}]" in line
+    assert MDParameters(m=0.999 * m_max, kn=2e4, settle_chunk=1.0).plate_settling_time < 100
+    # frictionless layers settled up to 5.2 times slower: the estimate is taken 6 times
+    frictionless = MDParameters(mu=0.0, settle_chunks=1000)
+    assert frictionless.plate_settling_time == pytest.approx(6 * MDParameters().plate_settling_time)
+    with pytest.raises(ParameterError, match="m = 20.0 with kn = 200000 and mu = 0.0: the plate"):
+        MDParameters(mu=0.0)
+    with pytest.raises(ParameterError, match="gamma_n = 0.0 with mu = 0.0: neither damping"):
+        MDParameters(gamma_n=0.0, mu=0.0)
+    assert MDParameters(gamma_n=0.0, mu=0.5).gamma_n == 0.0
+    # a friction coefficient so small that the tangential history is round-off
+    with pytest.raises(ParameterError) as err:
+        MDParameters(mu=1e-20)
+    assert err.value.problems[0].endswith("valid range: 0 or [1e-12, 10]")
+    assert MDParameters(mu=1e-12, settle_chunks=1000).mu == 1e-12
+
+
+def test_subnormal_numbers_which_lammps_cannot_read_are_refused(nothing_may_start, capsys):
+    """LAMMPS reads deck numbers with std::stod, which throws on subnormal doubles: the
+    process aborted without a message at V0 = 2.2e-311 (test_md_extremes found it). Any
+    parameter, or number derived from them for the decks, is refused instead."""
+    (line,) = refused(capsys, ["--V0", "2.225073858507e-311", "--out", "r.h5"])
+    assert line.startswith("V0 = 2.225073858507e-311 is a subnormal number")
+    assert f"valid range: 0 or a magnitude of at least {sys.float_info.min!r}" in line
+    with pytest.raises(ParameterError) as err:  # Delta0 = preload m/kappa
+        MDParameters(preload=1e-300, m=1e-3, kappa=4e5, Lx=10.0, grains=30)
+    (line,) = err.value.problems
+    assert line.startswith("Delta0 = 2.5e-309 (derived from the parameters) is a subnormal")
+    assert MDParameters(V0=sys.float_info.min).V0 > 0
