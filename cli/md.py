@@ -190,7 +190,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     d.add_argument(
         "--outputs",
         default="files",
-        help="shearing deck outputs: files (series, contacts), none (timing), python",
+        help="shearing deck outputs: files (series, contacts), series (the plate's only), "
+        "none (timing), python (for stickslip md)",
     )
     d.set_defaults(func=cmd_deck)
 

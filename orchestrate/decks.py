@@ -2,10 +2,12 @@
 
 Two templates, one per stage: ``prepare.lmp.j2`` (pour, settle, lay the plate, write a restart
 file) and ``shear.lmp.j2`` (read it, pull the plate). Each renders to a plain LAMMPS input
-that runs with ``lmp -in DECK`` or ``mpirun -np N lmp -in DECK``. The shearing deck has three
+that runs with ``lmp -in DECK`` or ``mpirun -np N lmp -in DECK``. The shearing deck has four
 output modes: ``python`` (observables for in-process sampling, no ``run`` command: the
 orchestrator runs it in chunks), ``files`` (series and per-contact forces written by LAMMPS
-itself, for standalone use) and ``none`` (no outputs but a final thermo line, for timing).
+itself, for standalone use), ``series`` (the series alone: the plain deck that
+``bench/bench_md.py`` times ``stickslip md`` against) and ``none`` (no outputs but a final
+thermo line, for timing).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ if TYPE_CHECKING:
 TEMPLATES = files("stickslip.lmp_inputs")  # package data (lmp_inputs/ of the repository)
 PREPARE_TEMPLATE = "prepare.lmp.j2"
 SHEAR_TEMPLATE = "shear.lmp.j2"
-OUTPUT_MODES = ("python", "files", "none")
+OUTPUT_MODES = ("python", "files", "series", "none")
 PREPARE_DECK = "in.prepare"
 SHEAR_DECK = "in.shear"
 RESTART_NAME = "packing.restart"
@@ -134,7 +136,7 @@ def render_shear(
         Restart file written by the preparation deck (absolute, or relative to where the deck
         runs).
     outputs : str
-        ``"python"``, ``"files"`` or ``"none"`` (see the module docstring).
+        ``"python"``, ``"files"``, ``"series"`` or ``"none"`` (see the module docstring).
     trajectory : str
         Where the atoms are dumped every ``p.dump_interval`` (if not 0).
     resume : Checkpoint or None

@@ -43,6 +43,7 @@ class Engine:
         self._lammps_module = lammps
         self.lmp = lammps.lammps(cmdargs=args)
         self.threads = threads
+        self._columns: set[str] = set()  # vector-style variables fix_array has defined
 
     # ------------------------------------------------------------ input
     def command(self, text: str) -> None:
@@ -75,27 +76,43 @@ class Engine:
         return float(self.lmp.extract_variable(name))
 
     def global_scalar(self, compute_id: str) -> float:
-        """A compute's global scalar, as last computed (e.g. by thermo output)."""
+        """A compute's global scalar on the current step (LAMMPS's library computes it if
+        nothing has on this step)."""
         lammps = self._lammps_module
         return float(
             self.lmp.extract_compute(compute_id, lammps.LMP_STYLE_GLOBAL, lammps.LMP_TYPE_SCALAR)
         )
 
     def fix_array(self, fix_id: str, rows: int, cols: int) -> np.ndarray:
-        """The first ``rows`` rows of a fix's global array (e.g. ``fix vector``)."""
+        """The first ``rows`` rows of a fix's global array (e.g. ``fix vector``), as of the
+        first reading on the current step.
+
+        LAMMPS's library hands out a fix's global array one element per call; each column is
+        read instead, in one call, through a vector-style variable on it (``f_ID[j]``, defined
+        on the first reading; LAMMPS evaluates such a variable once per time step).
+        """
         lammps = self._lammps_module
         out = np.empty((rows, cols))
-        for i in range(rows):
-            for j in range(cols):
-                out[i, j] = self.lmp.extract_fix(
-                    fix_id, lammps.LMP_STYLE_GLOBAL, lammps.LMP_TYPE_ARRAY, i, j
+        for j in range(cols):
+            name = f"stickslip_{fix_id}_{j + 1}"
+            if name not in self._columns:
+                self.command(f"variable {name} vector f_{fix_id}[{j + 1}]")
+                self._columns.add(name)
+            column = self.lmp.extract_variable(name, None, lammps.LMP_VAR_VECTOR)
+            if column is None or len(column) < rows:
+                raise LammpsError(
+                    f"fix {fix_id} has {0 if column is None else len(column)} rows, "
+                    f"{rows} were asked for",
+                    f"variable {name}",
                 )
+            out[:, j] = column[:rows]
         return out
 
     def local_array(self, compute_id: str, cols: int) -> np.ndarray:
         """A local compute's array on this rank (a copy; shape (rows, cols), maybe 0 rows).
 
-        The compute must have been invoked on the current step (e.g. through thermo).
+        LAMMPS's library computes it if nothing has on the current step (an output, or an
+        earlier call).
         """
         lammps = self._lammps_module
         data = self.lmp.numpy.extract_compute(

@@ -70,19 +70,23 @@ class Snapshot:
 
 
 def atom_indices(ids: np.ndarray, wanted: np.ndarray) -> np.ndarray:
-    """Index in ``ids`` of each ID in ``wanted`` (IDs repeated in ``ids``, periodic images of
-    one atom, share their height, so any of them will do)."""
-    order = np.argsort(ids, kind="stable")
-    return order[np.searchsorted(ids[order], wanted)]
+    """Index in ``ids`` of each ID in ``wanted`` (of any shape), through a table over the IDs
+    (IDs repeated in ``ids``, periodic images of one atom, share their height and radius, so
+    any of them will do). An ID missing from ``ids`` gives an index past its end."""
+    slot = np.full(ids.max(initial=0) + 1, len(ids), dtype=np.intp)
+    slot[ids] = np.arange(len(ids))
+    return slot[wanted]
 
 
 def take_snapshot(engine: Engine, t: float) -> Snapshot:
-    """Read a snapshot from ``engine`` (its contact computes must have run on this step)."""
+    """Read a snapshot from ``engine``; reading its contact computes computes them (once a
+    step)."""
     forces = engine.local_array("contact", 4)
     pairs = engine.local_array("contact_atoms", 2).astype(np.int64)
     ids = engine.atoms("id", ghosts=True).astype(np.int64)
     pos = engine.atoms("x", ghosts=True)
     vx = engine.atoms("v")[:, 0]
+    first, second = atom_indices(ids, pairs).T
     return Snapshot(
         t=t,
         x=pos[:, 0],
@@ -92,8 +96,8 @@ def take_snapshot(engine: Engine, t: float) -> Snapshot:
         types=engine.atoms("type", ghosts=True),
         n_local=len(vx),
         vx=vx,
-        first=atom_indices(ids, pairs[:, 0]),
-        second=atom_indices(ids, pairs[:, 1]),
+        first=first,
+        second=second,
         fn=forces[:, 0],
         ft_x=forces[:, 1],
         ft_y=forces[:, 2],
