@@ -549,6 +549,20 @@ def _attrs(scene: Scene, packing: Packing, eng: Engine, deck: str, restored: flo
     }
 
 
+def _run(model: str, parameters: dict, sampler, attrs: dict, seed: int, start: float) -> Run:
+    """The complete run a calibration scene's sampler holds."""
+    return Run(
+        model=model,
+        parameters=parameters,
+        series=sampler.series(),
+        profiles=sampler.profiles(),
+        seed=seed,
+        wall_time_s=time.perf_counter() - start,
+        complete=True,
+        attrs=attrs,
+    )
+
+
 def _bins(md: MDParameters, packing: Packing) -> DepthBins:
     return DepthBins(md.bin_width, max(1, math.ceil(packing.layer_depth / md.bin_width)))
 
@@ -639,16 +653,7 @@ def run_stress_cell(
             runaway_t=runaway_t,
         )
         attrs = _attrs(scene, packing, eng, deck, restored) | sampler.timing()
-        return Run(
-            model=STRESS_MODEL,
-            parameters=parameters,
-            series=sampler.series(),
-            profiles=sampler.profiles(),
-            seed=md.seed,
-            wall_time_s=time.perf_counter() - start,
-            complete=True,
-            attrs=attrs,
-        )
+        return _run(STRESS_MODEL, parameters, sampler, attrs, md.seed, start)
 
 
 def run_sliding(
@@ -690,16 +695,7 @@ def run_sliding(
         parameters = _parameters(scene, packing.layer_depth)
         parameters.update(m=md.m, V0=scene.V0)
         attrs = _attrs(scene, packing, eng, deck, restored) | sampler.timing()
-        return Run(
-            model=SLIDING_MODEL,
-            parameters=parameters,
-            series=sampler.series(),
-            profiles=sampler.profiles(),
-            seed=md.seed,
-            wall_time_s=time.perf_counter() - start,
-            complete=True,
-            attrs=attrs,
-        )
+        return _run(SLIDING_MODEL, parameters, sampler, attrs, md.seed, start)
 
 
 def run_scene_to_file(
