@@ -21,6 +21,7 @@ from pathlib import Path
 from stickslip.continuum import pde, reduced, saddle_node, sliding
 from stickslip.continuum.order_parameter import DEFAULT_DY
 from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.reduced_steps import DEFAULT_ORDER
 from stickslip.continuum.stepping import StepControl
 from stickslip.core.runformat import Run, read_run
 from stickslip.core.validation import ParameterError
@@ -237,7 +238,7 @@ register(
             RTOL,
             DT,
             Option("xi_c", float, reduced.DEFAULT_XI_C, "linear-growth/front cut-off [d_p]"),
-            Option("order", int, 3, "highest BDF order, 3 or 2"),
+            Option("order", int, DEFAULT_ORDER, "highest BDF order, 3 or 2"),
         ),
         steady_state=_front_sliding_state,
         sliding_start="reduced",
