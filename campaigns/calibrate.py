@@ -283,13 +283,15 @@ def run_campaign(
 @dataclass
 class Calibration:
     """What the fits gave: the constants with their errors, the derived edge, the figures,
-    and the constants that could not be fitted (name -> reason)."""
+    the constants that could not be fitted (name -> reason), and how the fluid branch's other
+    forms fit beside Eq. 2's (:func:`stickslip.analysis.calibration.compare_forms`)."""
 
     constants: list[CalibratedConstant] = field(default_factory=list)
     derived: list[CalibratedConstant] = field(default_factory=list)
     figures: list[Path] = field(default_factory=list)
     missing: dict[str, str] = field(default_factory=dict)
     file: Path | None = None
+    form_verdict: str = ""
 
 
 def _weighted_mean(values, errors) -> tuple[float, float, float, float]:
@@ -446,6 +448,9 @@ def _fit_fluid(run, source, figs, out: Calibration, say) -> fits.FluidBranchFit 
         out.missing.update(dict.fromkeys(names, _reason(err)))
         return None
     out.constants += fits.calibrated_constants(result.fit, "fluid_branch", [source])
+    forms = fits.compare_forms(steps.delta[held], steps.rho[held], steps.rho_sem[held])
+    say(f"uniform: fluid branch, {forms.verdict}")
+    out.form_verdict = forms.verdict
     if math.isfinite(result.delta_c):
         out.derived.append(
             CalibratedConstant(
@@ -458,7 +463,7 @@ def _fit_fluid(run, source, figs, out: Calibration, say) -> fits.FluidBranchFit 
                 runs=(source,),
                 note="upper edge of bistability of Eq. 2's form, from rho_*, delta_*, A; "
                 f"measured failures {list(result.failure_edges)}, refreezes "
-                f"{list(result.refreeze_edges)}",
+                f"{list(result.refreeze_edges)}; forms of the fluid branch: {forms.verdict}",
             )
         )
     away = np.flatnonzero(~held)
@@ -570,3 +575,5 @@ def print_constants(result: Calibration, stream=sys.stdout) -> None:
         )
     for name, reason in result.missing.items():
         stream.write(f"{name:<11} not fitted: {reason}\n")
+    if result.form_verdict:
+        stream.write(f"fluid branch: {result.form_verdict}\n")
