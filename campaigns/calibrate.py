@@ -409,7 +409,9 @@ def fit_campaign(
     runs = {
         name: _gapless(name, read_run(path), say) for name, path in paths.items() if path.exists()
     }
-    sources = {name: str(path.relative_to(folder)) for name, path in paths.items()}
+    sources = {
+        name: str(path.resolve().relative_to(folder.resolve())) for name, path in paths.items()
+    }
     figs = folder / "figures"
     stale = [folder / CALIBRATION_FILE, *figs.glob("*.png"), *figs.glob("*.pdf")]
     for path in stale:  # a fit made before, which this one may not make again

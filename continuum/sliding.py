@@ -91,7 +91,10 @@ def _newton(
         if info != 0:
             raise SlidingSolveError(f"singular Jacobian (info={info})")
         c_row = sigma * fluidity_integral_gradient(rho, grid, p.q)
-        dsigma = (-r_c - c_row @ sol[:, 0]) / (c_row @ sol[:, 1] + I)
+        pivot = c_row @ sol[:, 1] + I
+        if not np.isfinite(pivot) or pivot == 0.0:  # rho = 1 throughout: nothing flows
+            raise SlidingSolveError("the layer froze solid (rho = 1 at every depth)")
+        dsigma = (-r_c - c_row @ sol[:, 0]) / pivot
         drho = sol[:, 0] + dsigma * sol[:, 1]
         step = 1.0
         while sigma + step * dsigma >= 0:  # keep the stress resisting (damped Newton)

@@ -63,7 +63,7 @@ def fluid_branch_figure(
     """rho against delta = |sigma|/p at uniform delta with the fitted rho_1(delta) of Eq. 2.
 
     Fluid points filled, the solid branch (left out of the fit) open; the form's edges
-    delta_* and delta_c dashed.
+    delta_* and delta_c dashed (delta_c named in the legend when it lies far beyond the data).
     """
     delta, rho, rho_sem = (np.asarray(a, dtype=float) for a in (delta, rho, rho_sem))
     fig, top, bottom = _panels()
@@ -75,8 +75,11 @@ def fluid_branch_figure(
     grid = np.linspace(result.fit.values["delta_star"], delta.max(), 200)
     top.plot(grid, result.curve(grid), "k-", lw=1, label=r"$\rho_1(\delta)$, Eq. 2")
     top.axvline(result.fit.values["delta_star"], color="C2", ls="--", lw=0.8, label=r"$\delta_*$")
-    if np.isfinite(result.delta_c):
+    span = delta.max() - delta.min()
+    if np.isfinite(result.delta_c) and result.delta_c <= delta.max() + 0.5 * span:
         top.axvline(result.delta_c, color="C3", ls="--", lw=0.8, label=r"$\delta_c$")
+    elif np.isfinite(result.delta_c):  # far off the data: named, not drawn
+        top.plot([], [], " ", label=rf"$\delta_c$ = {result.delta_c:.3g} (off scale)")
     top.set_ylabel(r"$\rho$")
     top.set_title(_fit_label(result.fit), fontsize="x-small")
     top.legend(fontsize="small")

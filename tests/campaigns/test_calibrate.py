@@ -5,7 +5,9 @@ test_md_calibration.py."""
 
 import argparse
 import math
+import shutil
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +15,7 @@ import pytest
 from stickslip.analysis.calibration import FitResult, SlidingProfile
 from stickslip.campaigns import calibrate
 from stickslip.cli.calibrate import add_subcommands
+from stickslip.core.calibration_file import read_calibration, read_constants
 from stickslip.core.runformat import Profiles, Run, Series, read_run, write_run
 from stickslip.core.validation import ParameterError
 from stickslip.orchestrate.calibration import SlidingScene, StressCell
@@ -167,3 +170,22 @@ def test_a_run_on_a_dask_cluster_writes_its_file_and_says_so(small, small_cache,
     assert written.complete and written.parameters["delta_schedule"] == [[0.0, 0.1]]
     assert said[-1].startswith("1/1 uniform: ")
     assert (tmp_path / "runs" / f"{result.paths['uniform'].stem}.scene.json").exists()
+
+
+COMMITTED = Path(__file__).resolve().parents[2] / "data" / "calibration"
+
+
+@pytest.mark.skipif(not COMMITTED.exists(), reason="the committed calibration is not here")
+def test_the_committed_calibration_refits_from_its_runs_in_a_relative_folder(
+    tmp_path, monkeypatch
+):
+    shutil.copytree(COMMITTED / "runs", tmp_path / "cal" / "runs")
+    monkeypatch.chdir(tmp_path)
+    paths = {run.name: calibrate.run_path(Path("cal"), run) for run in calibrate.default_runs()}
+    assert all(path.exists() for path in paths.values())
+    result = calibrate.fit_campaign(paths, "cal", say=lambda text: None)
+    refit = read_constants(tmp_path / "cal" / "calibration.toml")
+    assert refit == pytest.approx(read_constants(COMMITTED / "calibration.toml"), rel=1e-9)
+    assert not result.missing
+    sources = read_calibration(tmp_path / "cal" / "calibration.toml").constants["q"].runs
+    assert all(source.startswith("runs/") for source in sources)  # relative to the folder
