@@ -293,6 +293,37 @@ def _edge_with_error(fit: FitResult) -> tuple[float, float]:
     return edge, float(math.sqrt(grad @ fit.covariance @ grad))
 
 
+def edge_matched_A(
+    rho_star: float, delta_star: float, failure_edge: tuple[float, float]
+) -> tuple[float, float]:
+    """A that puts Eq. 2's upper edge delta_c at the measured failure of the solid.
+
+    Inverts delta_c^2 = delta_*^2 + ln(rho_*^2/(2 rho_* - 1))/A (:func:`bistability_edge`)
+    at the bracket's midpoint; the standard error takes the failure as uniform within the
+    bracket (half-width / sqrt(3)) and propagates it alone (rho_*, delta_* held).
+
+    Raises
+    ------
+    ParameterError
+        Where no A > 0 does it: rho_* <= 1/2 (no bistable window) or the edge not above
+        delta_*.
+    """
+    low, high = failure_edge
+    edge = 0.5 * (low + high)
+    gap = edge**2 - delta_star**2
+    if not rho_star > 0.5 or not gap > 0:
+        raise ParameterError(
+            [
+                f"failure edge = {edge:.4g} with rho_star = {rho_star:.4g}, delta_star = "
+                f"{delta_star:.4g}; valid: rho_star > 0.5 and the edge above delta_star"
+            ]
+        )
+    log_term = math.log(rho_star**2 / (2.0 * rho_star - 1.0))
+    A = log_term / gap
+    edge_se = 0.5 * (high - low) / math.sqrt(3.0)
+    return A, abs(2.0 * edge * log_term / gap**2) * edge_se
+
+
 def _edges(delta: np.ndarray, solid: np.ndarray):
     """Brackets of the solid's failure (steps up) and the fluid's freezing (steps down)."""
     failure, refreeze = [], []

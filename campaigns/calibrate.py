@@ -82,6 +82,9 @@ from stickslip.orchestrate.packing import ensure_packing, packing_key
 from stickslip.orchestrate.parameters import MDParameters
 
 CALIBRATION_FILE = "calibration.toml"
+EDGE_CALIBRATION_FILE = "calibration-edges.toml"
+"""The same constants with A from the measured failure of the solid (:func:`edge_matched_A`)
+instead of the fluid branch's least squares: Eq. 2's form made to fail where the MD does."""
 RECORD = "campaign.json"
 MASSES = (10.0, 20.0, 40.0)
 SPEEDS = (0.1, 0.3, 1.0)
@@ -291,6 +294,7 @@ class Calibration:
     figures: list[Path] = field(default_factory=list)
     missing: dict[str, str] = field(default_factory=dict)
     file: Path | None = None
+    edge_file: Path | None = None
     form_verdict: str = ""
 
 
@@ -413,7 +417,8 @@ def fit_campaign(
         name: str(path.resolve().relative_to(folder.resolve())) for name, path in paths.items()
     }
     figs = folder / "figures"
-    stale = [folder / CALIBRATION_FILE, *figs.glob("*.png"), *figs.glob("*.pdf")]
+    stale = [folder / CALIBRATION_FILE, folder / EDGE_CALIBRATION_FILE]
+    stale += [*figs.glob("*.png"), *figs.glob("*.pdf")]
     for path in stale:  # a fit made before, which this one may not make again
         path.unlink(missing_ok=True)
     fluid = _fit_fluid(runs.get("uniform"), sources.get("uniform", ""), figs, out, say)
@@ -435,7 +440,43 @@ def fit_campaign(
         _fit_eps(runs["uniform"], sources["uniform"], fluid, figs, out)
     if out.constants:
         out.file = write_calibration(folder / CALIBRATION_FILE, out.constants, out.derived)
+    if fluid is not None and fluid.failure_edges:
+        out.edge_file = _write_edge_variant(folder / EDGE_CALIBRATION_FILE, fluid, out, say)
     return out
+
+
+def _write_edge_variant(
+    path: Path, fluid: fits.FluidBranchFit, out: Calibration, say
+) -> Path | None:
+    """The calibration with A moved to the value that puts delta_c at the first measured
+    failure of the solid (rho_*, delta_* and the other fits as they are: D and eps were
+    fitted with the least-squares A, which the note says)."""
+    v = fluid.fit.values
+    edge = fluid.failure_edges[0]
+    try:
+        A, A_se = fits.edge_matched_A(v["rho_star"], v["delta_star"], edge)
+    except ParameterError as err:
+        say(f"no edge-matched variant: {_reason(err)}")
+        return None
+    note = (
+        f"A from the solid's measured failure between delta = {edge[0]:g} and {edge[1]:g} "
+        f"(delta_c at its midpoint), not from the fluid branch (least squares: A = "
+        f"{v['A']:.4g}); D and eps were fitted with the least-squares A"
+    )
+    constants = [
+        replace(c, value=A, standard_error=A_se, fit="failure_edge", note=note)
+        if c.name == "A"
+        else c
+        for c in out.constants
+    ]
+    derived = [
+        replace(c, value=0.5 * sum(edge), standard_error=0.5 * (edge[1] - edge[0]) / math.sqrt(3))
+        if c.name == "delta_c"
+        else c
+        for c in out.derived
+    ]
+    say(f"uniform: edge-matched A = {A:.4g} +- {A_se:.2g} (delta_c = {0.5 * sum(edge):g})")
+    return write_calibration(path, constants, derived)
 
 
 def _fit_fluid(run, source, figs, out: Calibration, say) -> fits.FluidBranchFit | None:

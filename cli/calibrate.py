@@ -79,6 +79,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     print_constants(calibration)
     if calibration.file is not None:
         say(f"wrote {calibration.file} and {len(calibration.figures)} figure files")
+    if calibration.edge_file is not None:
+        say(f"wrote {calibration.edge_file} (A from the solid's measured failure)")
     return 1 if result.failed or calibration.missing else 0
 
 

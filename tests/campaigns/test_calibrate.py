@@ -15,6 +15,8 @@ import pytest
 from stickslip.analysis.calibration import FitResult, SlidingProfile
 from stickslip.campaigns import calibrate
 from stickslip.cli.calibrate import add_subcommands
+from stickslip.continuum.order_parameter import bistability_edge
+from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.calibration_file import read_calibration, read_constants
 from stickslip.core.runformat import Profiles, Run, Series, read_run, write_run
 from stickslip.core.validation import ParameterError
@@ -189,3 +191,9 @@ def test_the_committed_calibration_refits_from_its_runs_in_a_relative_folder(
     assert not result.missing
     sources = read_calibration(tmp_path / "cal" / "calibration.toml").constants["q"].runs
     assert all(source.startswith("runs/") for source in sources)  # relative to the folder
+    edges = read_constants(result.edge_file)  # the same but A, now failing where the MD did
+    assert {k: v for k, v in edges.items() if k != "A"} == {
+        k: v for k, v in refit.items() if k != "A"
+    }
+    low, high = (0.38, 0.40)  # the MD solid's failure in data/calibration/runs
+    assert bistability_edge(ContinuumParameters(**edges)) == pytest.approx(0.5 * (low + high))
