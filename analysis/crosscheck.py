@@ -1,7 +1,8 @@
 """The cross-check table of the theory against the MD (made by
 :mod:`stickslip.campaigns.crosscheck`, stored as ``crosscheck.json``), as Markdown and HTML:
 each statistic at each scene for every column, mean +- standard error (number of slips),
-and each model's difference to the MD in combined standard errors."""
+and each model's difference to the MD in combined standard errors; where a model did not
+stick-slip, its regime (e.g. "stuck") in place of the numbers."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import json
 import math
 from pathlib import Path
 
-COLUMNS = ("md", "pde (paper)", "pde (calibrated)", "reduced (calibrated)")
+ROW_KEYS = ("V0", "kappa", "observable")
 
 
 def read_record(path: str | Path) -> dict:
@@ -18,8 +19,10 @@ def read_record(path: str | Path) -> dict:
 
 
 def _cell(entry: dict | None, md: bool) -> str:
-    if not entry or not math.isfinite(entry.get("mean", math.nan)):
+    if not entry:
         return "-"
+    if not math.isfinite(entry.get("mean", math.nan)):  # no events to average: the regime
+        return f"{entry['regime']} ({entry.get('n', 0)})" if entry.get("regime") else "-"
     sem = entry.get("sem", math.nan)
     text = f"{entry['mean']:.4g}"
     if math.isfinite(sem):
@@ -30,9 +33,15 @@ def _cell(entry: dict | None, md: bool) -> str:
     return text
 
 
+def columns(record: dict) -> list[str]:
+    """The record's columns in their order (the MD first)."""
+    found = dict.fromkeys(k for r in record["rows"] for k in r if k not in ROW_KEYS)
+    return list(found)
+
+
 def rows_as_cells(record: dict) -> tuple[list[str], list[list[str]]]:
     """Header and rows of the table (the columns present in the record)."""
-    present = [c for c in COLUMNS if any(c in r for r in record["rows"])]
+    present = columns(record)
     header = ["V0", "kappa", "statistic", *present]
     rows = []
     for r in record["rows"]:

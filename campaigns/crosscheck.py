@@ -1,8 +1,9 @@
 """The cross-check of the theory against our MD: each stick-slip statistic at each scene for
 the MD (mean +- standard error over its slips, pooled over seeds), the PDE with the paper's
-constants, the PDE with calibrated constants and the reduced model with calibrated
-constants, each difference to the MD also in combined standard errors; and the V0 above
-which each slides steadily.
+constants, and the PDE and the reduced model with each set of calibrated constants (labelled:
+"calibrated" for ``--params``, further ones by name), each difference to the MD also in
+combined standard errors; and the V0 above which each slides steadily. A model that does
+not stick-slip at a scene gives no statistics there; its regime is recorded instead.
 
 The MD comes from ensemble folders (:mod:`stickslip.campaigns.ensemble`: ``stickslip md
 --seeds``, or an MD scene's folder), one per scene, and from an MD V0 sweep for the sliding
@@ -37,7 +38,8 @@ OBSERVABLES = {  # the table's name: the per-event statistic
     "deflection_after_slip": "deflection_min",
     "V_m": "v_max",
 }
-COLUMNS = ("md", "pde (paper)", "pde (calibrated)", "reduced (calibrated)")
+CALIBRATED_MODELS = ("pde", "reduced")
+"""The models run with each calibration, as columns "MODEL (LABEL)"."""
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,7 @@ class Estimate:
     mean: float
     sem: float
     n: int
+    regime: str = ""
 
 
 def md_estimates(folder: Path) -> dict[str, Estimate]:
@@ -54,9 +57,16 @@ def md_estimates(folder: Path) -> dict[str, Estimate]:
     seeds = sorted(int(p.name.removeprefix("seed")) for p in Path(folder).glob("seed*"))
     runs = [join_segments(member_runs(Path(folder), seed)) for seed in seeds]
     runs = [run for run in runs if len(run.series.t)]
+    return _estimates(runs)
+
+
+def _estimates(runs) -> dict[str, Estimate]:
+    from stickslip.analysis.slips import slip_statistics
+
     pooled = pooled_statistics(runs)
+    regimes = sorted({slip_statistics(run)["regime"] for run in runs})
     return {
-        name: Estimate(pooled[key]["mean"], pooled[key]["sem"], pooled[key]["n"])
+        name: Estimate(pooled[key]["mean"], pooled[key]["sem"], pooled[key]["n"], "/".join(regimes))
         for name, key in OBSERVABLES.items()
     }
 
@@ -67,11 +77,7 @@ def model_estimates(model: str, p: ContinuumParameters, slips: int = 8) -> dict[
     entry = registry.get(model)
     t_end = stick_slip_t_end(p, 2 * slips)  # its period estimate runs short at large V0
     run = entry.run(p, Noise(rate=NOISE_RATE), entry.settings(), t_end=t_end)
-    pooled = pooled_statistics([run])
-    return {
-        name: Estimate(pooled[key]["mean"], pooled[key]["sem"], pooled[key]["n"])
-        for name, key in OBSERVABLES.items()
-    }
+    return _estimates([run])
 
 
 def z_score(model: Estimate, md: Estimate) -> float:
@@ -84,11 +90,14 @@ def z_score(model: Estimate, md: Estimate) -> float:
     return (model.mean - md.mean) / combined
 
 
-def md_sliding_threshold(sweep_folder: Path) -> dict:
+def md_sliding_threshold(sweep_folder: Path, kappa: float = 2.7) -> dict | None:
     """From an MD V0 sweep (``stickslip sweep --model md``): the lowest V0 of each direction
-    at which the MD slides (its regime "sliding"), and the window where the up branch still
-    stick-slips while the down branch slides (both coexist)."""
-    rows = read_table(Path(sweep_folder) / "sweep.csv")
+    at which the MD slides at ``kappa`` (a sliding regime), and the window where the up
+    branch still stick-slips while the down branch slides (both coexist); None if the sweep
+    has no chain at ``kappa``."""
+    rows = [r for r in read_table(Path(sweep_folder) / "sweep.csv") if r["kappa"] == kappa]
+    if not rows:
+        return None
     out = {}
     for direction in ("up", "down"):
         mine = sorted((r for r in rows if r["direction"] == direction), key=lambda r: r["V0"])
@@ -98,31 +107,41 @@ def md_sliding_threshold(sweep_folder: Path) -> dict:
     return out
 
 
+def column_names(calibrations: Mapping[str, Mapping[str, float]] | None) -> list[str]:
+    """The table's columns: the MD, the PDE with the paper's constants, then per calibration
+    label each of :data:`CALIBRATED_MODELS`."""
+    names = ["md", "pde (paper)"]
+    for label in calibrations or {}:
+        names += [f"{model} ({label})" for model in CALIBRATED_MODELS]
+    return names
+
+
 def crosscheck(
     md_folders: Mapping[tuple[float, float], Path],
-    calibrated: Mapping[str, float] | None = None,
+    calibrations: Mapping[str, Mapping[str, float]] | None = None,
     *,
     slips: int = 8,
     say: Callable[[str], None] = lambda text: None,
 ) -> list[dict]:
-    """The table's rows: one per (scene, observable), the four columns' estimates and each
-    model's z against the MD. ``calibrated`` holds the calibrated constants
-    (ContinuumParameters fields); without it the calibrated columns are left out."""
+    """The table's rows: one per (scene, observable), every column's estimate (with the
+    model's regime) and each model's z against the MD. ``calibrations`` maps a label to
+    calibrated constants (ContinuumParameters fields), each giving the columns "pde (LABEL)"
+    and "reduced (LABEL)"; without it only the paper's PDE is set against the MD."""
     rows = []
     for (V0, kappa), folder in md_folders.items():
         say(f"scene V0 = {V0:g}, kappa = {kappa:g}")
         paper = ContinuumParameters(V0=V0, kappa=kappa)
         columns = {"md": md_estimates(folder), "pde (paper)": model_estimates("pde", paper, slips)}
-        if calibrated:
-            p = paper.replace(**calibrated)
-            columns["pde (calibrated)"] = model_estimates("pde", p, slips)
-            columns["reduced (calibrated)"] = model_estimates("reduced", p, slips)
+        for label, constants in (calibrations or {}).items():
+            p = paper.replace(**constants)
+            for model in CALIBRATED_MODELS:
+                columns[f"{model} ({label})"] = model_estimates(model, p, slips)
         for name in OBSERVABLES:
             md = columns["md"][name]
             row = {"V0": V0, "kappa": kappa, "observable": name}
             for column, estimates in columns.items():
                 e = estimates[name]
-                row[column] = {"mean": e.mean, "sem": e.sem, "n": e.n}
+                row[column] = {"mean": e.mean, "sem": e.sem, "n": e.n, "regime": e.regime}
                 if column != "md":
                     row[column]["z"] = z_score(e, md)
             rows.append(row)
@@ -155,16 +174,18 @@ def model_sliding_threshold(model: str, p: ContinuumParameters) -> float:
 
 
 def thresholds(
-    sweep_folder: Path | None, calibrated: Mapping[str, float] | None, kappa: float = 2.7
+    sweep_folder: Path | None,
+    calibrations: Mapping[str, Mapping[str, float]] | None,
+    kappa: float = 2.7,
 ) -> dict:
-    """The sliding thresholds of the four columns at ``kappa``."""
+    """The sliding thresholds of every column (:func:`column_names`) at ``kappa``."""
     paper = ContinuumParameters(kappa=kappa)
-    out = {"md": md_sliding_threshold(sweep_folder) if sweep_folder else None}
+    out = {"md": md_sliding_threshold(sweep_folder, kappa) if sweep_folder else None}
     out["pde (paper)"] = model_sliding_threshold("pde", paper)
-    if calibrated:
-        p = paper.replace(**calibrated)
-        out["pde (calibrated)"] = model_sliding_threshold("pde", p)
-        out["reduced (calibrated)"] = model_sliding_threshold("reduced", p)
+    for label, constants in (calibrations or {}).items():
+        p = paper.replace(**constants)
+        for model in CALIBRATED_MODELS:
+            out[f"{model} ({label})"] = model_sliding_threshold(model, p)
     return out
 
 

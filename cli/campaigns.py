@@ -195,33 +195,51 @@ def _md_folders(pairs: list[str]) -> dict:
     return found
 
 
+def _variant_files(specs: list[str]) -> dict[str, str]:
+    """``LABEL=FILE`` specs as label -> file, every bad one named before anything runs."""
+    found, problems = {}, []
+    for spec in specs:
+        label, sep, path = spec.partition("=")
+        if not sep or not label or label in ("paper", "calibrated"):
+            problems.append(f"variant = {spec!r}; valid: LABEL=FILE, LABEL not paper or calibrated")
+        elif not Path(path).is_file():
+            problems.append(f"variant = {spec!r}: no such calibration file")
+        else:
+            found[label] = path
+    if problems:
+        raise ParameterError(problems)
+    return found
+
+
 def cmd_crosscheck(args: argparse.Namespace) -> int:
     from stickslip.analysis.crosscheck import markdown_table
     from stickslip.analysis.figures.crosscheck import crosscheck_figure
     from stickslip.campaigns import crosscheck
     from stickslip.core.atomic import write_text_atomic
+    from stickslip.core.calibration_file import read_constants
     from stickslip.core.runformat import git_commit
 
     folders = _md_folders(args.md)
     if args.md_sweep is not None and not (Path(args.md_sweep) / "sweep.csv").is_file():
         raise ParameterError([f"md_sweep = {args.md_sweep!r} holds no sweep.csv"])
-    constants = calibrated(args)
+    files = _variant_files(args.variant)
+    calibrations = {"calibrated": calibrated(args)} if args.params else {}
+    calibrations.update({label: read_constants(path) for label, path in files.items()})
     say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
-    rows = crosscheck.crosscheck(folders, constants or None, slips=args.slips, say=say)
+    rows = crosscheck.crosscheck(folders, calibrations, slips=args.slips, say=say)
     kappas = sorted({kappa for _, kappa in folders})
     sweep = Path(args.md_sweep) if args.md_sweep else None
     record = {
         "rows": rows,
-        "thresholds": {
-            f"{k:g}": crosscheck.thresholds(sweep if k == 2.7 else None, constants or None, k)
-            for k in kappas
-        },
+        "thresholds": {f"{k:g}": crosscheck.thresholds(sweep, calibrations, k) for k in kappas},
         "md_parameters": {
             f"V0={v:g} kappa={k:g}": crosscheck.md_parameters_of(f) for (v, k), f in folders.items()
         },
         "md_runs": crosscheck.source_runs(folders),
-        "calibration": args.params,
-        "calibrated_constants": constants,
+        "calibrations": {
+            label: {"file": ({"calibrated": args.params} | files)[label], "constants": c}
+            for label, c in calibrations.items()
+        },
         "command": " ".join(["stickslip", *sys.argv[1:]]),
         "git_commit": git_commit(),
     }
@@ -362,4 +380,12 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     x.add_argument("--out", required=True, help="folder for crosscheck.json, .md and the figure")
     x.add_argument("--quiet", action="store_true", help="no progress")
     add_params(x)
+    x.add_argument(
+        "--variant",
+        nargs="+",
+        default=[],
+        metavar="LABEL=FILE",
+        help="further calibration files, each with columns 'pde (LABEL)' and 'reduced (LABEL)' "
+        "(--params FILE's are labelled 'calibrated')",
+    )
     x.set_defaults(func=cmd_crosscheck)

@@ -11,9 +11,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from stickslip.analysis.crosscheck import COLUMNS  # noqa: E402
+from stickslip.analysis.crosscheck import columns  # noqa: E402
 
-MARKERS = {"md": "o", "pde (paper)": "s", "pde (calibrated)": "D", "reduced (calibrated)": "^"}
+MARKERS = "osD^vP*X"  # the columns' in their order
 
 
 def crosscheck_figure(record: dict, path: str | Path) -> list[Path]:
@@ -24,15 +24,16 @@ def crosscheck_figure(record: dict, path: str | Path) -> list[Path]:
     fig, axes = plt.subplots(2, math.ceil(len(observables) / 2), figsize=(12, 6.5), squeeze=False)
     for ax, name in zip(axes.flat, observables, strict=False):
         mine = {(r["V0"], r["kappa"]): r for r in rows if r["observable"] == name}
-        for k, column in enumerate(c for c in COLUMNS if any(c in r for r in rows)):
+        present = columns(record)
+        for k, column in enumerate(present):
             xs, ys, es = [], [], []
             for i, scene in enumerate(scenes):
                 entry = mine.get(scene, {}).get(column)
                 if entry and math.isfinite(entry["mean"]):
-                    xs.append(i + 0.12 * (k - 1.5))
+                    xs.append(i + 0.6 * (k / max(len(present) - 1, 1) - 0.5))
                     ys.append(entry["mean"])
                     es.append(entry["sem"] if math.isfinite(entry["sem"]) else 0.0)
-            ax.errorbar(xs, ys, yerr=es, fmt=MARKERS[column], capsize=3, label=column)
+            ax.errorbar(xs, ys, yerr=es, fmt=MARKERS[k % len(MARKERS)], capsize=3, label=column)
         ax.set_xticks(range(len(scenes)))
         ax.set_xlim(-0.5, len(scenes) - 0.5)
         ax.set_xticklabels([f"V0 {v:g}\nkappa {k:g}" for v, k in scenes], fontsize=8)

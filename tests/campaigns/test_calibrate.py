@@ -178,9 +178,7 @@ COMMITTED = Path(__file__).resolve().parents[2] / "data" / "calibration"
 
 
 @pytest.mark.skipif(not COMMITTED.exists(), reason="the committed calibration is not here")
-def test_the_committed_calibration_refits_from_its_runs_in_a_relative_folder(
-    tmp_path, monkeypatch
-):
+def test_the_committed_calibration_refits_from_its_runs_in_a_relative_folder(tmp_path, monkeypatch):
     shutil.copytree(COMMITTED / "runs", tmp_path / "cal" / "runs")
     monkeypatch.chdir(tmp_path)
     paths = {run.name: calibrate.run_path(Path("cal"), run) for run in calibrate.default_runs()}

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from stickslip.analysis.crosscheck import html_table, markdown_table
+from stickslip.analysis.crosscheck import html_table, markdown_table, rows_as_cells
 from stickslip.campaigns import crosscheck
 from stickslip.cli import main
 from stickslip.continuum.parameters import ContinuumParameters, Noise
@@ -26,7 +26,7 @@ def _ensemble(folder, V0, seeds=(1, 2)):
 
 def test_each_model_is_set_against_the_md_in_combined_standard_errors(tmp_path):
     folder = _ensemble(tmp_path / "md", 0.03)
-    rows = crosscheck.crosscheck({(0.03, 2.7): folder}, {"eps": 0.03}, slips=4)
+    rows = crosscheck.crosscheck({(0.03, 2.7): folder}, {"calibrated": {"eps": 0.03}}, slips=4)
     assert [r["observable"] for r in rows] == list(crosscheck.OBSERVABLES)
     for r in rows:
         md, pde = r["md"], r["pde (paper)"]
@@ -37,7 +37,7 @@ def test_each_model_is_set_against_the_md_in_combined_standard_errors(tmp_path):
 
 
 def test_the_sliding_thresholds_are_the_models_own():
-    found = crosscheck.thresholds(None, {"eps": 0.03})
+    found = crosscheck.thresholds(None, {"calibrated": {"eps": 0.03}})
     assert found["pde (paper)"] == pytest.approx(0.229, abs=2e-3)  # docs/results.md
     assert 0.01 < found["reduced (calibrated)"] < 1.0 and found["md"] is None
 
@@ -67,3 +67,33 @@ def test_the_command_writes_the_table_the_report_shows(tmp_path):
     page = html_table(record)  # what stickslip report shows of a folder that holds it
     assert all(name in page for name in crosscheck.OBSERVABLES) and "z = " in page
     assert main(["crosscheck", "--md", f"0.03,2.7={tmp_path / 'none'}", "--out", str(out)]) == 2
+
+
+def test_each_calibration_has_its_columns_and_a_model_that_never_slips_shows_its_regime(
+    tmp_path,
+):
+    folder = _ensemble(tmp_path / "md", 0.03)
+    frozen = {"rho_star": 0.92, "delta_star": 0.28, "A": 0.0014}  # delta_c = 2.3: never fails
+    calibrations = {"fit": frozen, "faster": {"eps": 0.03}}
+    record = {"rows": crosscheck.crosscheck({(0.03, 2.7): folder}, calibrations, slips=3)}
+    names = crosscheck.column_names(calibrations)
+    assert names == ["md", "pde (paper)", "pde (fit)", "reduced (fit)"] + [
+        "pde (faster)",
+        "reduced (faster)",
+    ]
+    header, cells = rows_as_cells(record)
+    assert header[3:] == names
+    period = cells[0]
+    assert period[header.index("pde (fit)")] == "stuck (0)"
+    assert period[header.index("reduced (fit)")] == "stuck (0)"
+    assert "z = " in period[header.index("pde (faster)")]
+
+
+def test_a_bad_variant_is_refused_before_anything_runs(tmp_path, capsys):
+    folder = _ensemble(tmp_path / "md", 0.03, seeds=(1,))
+    out = tmp_path / "out"
+    command = ["crosscheck", "--md", f"0.03,2.7={folder}", "--out", str(out), "--variant"]
+    assert main([*command, "paper=x.toml", f"edges={tmp_path / 'none.toml'}"]) == 2
+    err = capsys.readouterr().err
+    assert "variant = 'paper=x.toml'" in err and "no such calibration file" in err
+    assert not out.exists()
