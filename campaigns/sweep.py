@@ -31,10 +31,12 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import multiprocessing
 import os
+import queue
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -287,8 +289,10 @@ def run_chain(
 
 
 def _chain_task(args):
-    spec, folder, kappa, direction, values = args
-    return run_chain(spec, folder, kappa, direction, values)
+    spec, folder, kappa, direction, values, finished = args
+    return run_chain(
+        spec, folder, kappa, direction, values, lambda row, reused: finished.put((row, reused))
+    )
 
 
 def check_backend(jobs: int | None, scheduler: str | None, workers: int | None) -> None:
@@ -358,17 +362,28 @@ def _run_in_pool(spec: SweepSpec, folder: Path, jobs: int | None, shown) -> list
         for kappa, direction, values in chains:
             rows += run_chain(spec, str(folder), kappa, direction, values, shown)
         return rows
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(_chain_task, (spec, str(folder), k, d, v)) for k, d, v in chains]
-        for future in as_completed(futures):
-            chain_rows = future.result()
-            rows += chain_rows
-            first = chain_rows[0]
-            shown.say(
-                f"chain kappa = {first['kappa']:g} {first['direction']}: "
-                f"{len(chain_rows)} points, {shown.elapsed():.0f} s"
-            )
+    with multiprocessing.Manager() as manager, ProcessPoolExecutor(max_workers=jobs) as pool:
+        finished = manager.Queue()  # each point as the workers finish it, for the progress
+        futures = [
+            pool.submit(_chain_task, (spec, str(folder), k, d, v, finished)) for k, d, v in chains
+        ]
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            _show_finished(finished, shown)
+            for future in done:
+                rows += future.result()
+        _show_finished(finished, shown)
     return rows
+
+
+def _show_finished(finished, shown) -> None:
+    while True:
+        try:
+            row, reused = finished.get_nowait()
+        except queue.Empty:
+            return
+        shown(row, reused)
 
 
 class _PointProgress:

@@ -31,9 +31,12 @@ def test_two_branches_show_the_coexistence_window(tmp_path):
     assert len(table) == 8 and {r["key"] for r in table} == {r["key"] for r in rows}
 
 
-def test_parallel_chains_give_the_same_table(tmp_path):
+def test_parallel_chains_give_the_same_table_and_show_each_point(tmp_path, capsys):
     serial = run_sweep(SPEC, tmp_path / "a", jobs=1, progress=False)
-    parallel = run_sweep(SPEC, tmp_path / "b", jobs=2, progress=False)
+    parallel = run_sweep(SPEC, tmp_path / "b", jobs=2, progress=True)
+    shown = [line for line in capsys.readouterr().err.splitlines() if line.startswith("[sweep]")]
+    # one line per point as the workers finish it, counted 1..8 in the calling process
+    assert [line.split()[1] for line in shown] == [f"{k}/8" for k in range(1, 9)]
     key = lambda r: (r["direction"], r["index"])  # noqa: E731
     for a, b in zip(sorted(serial, key=key), sorted(parallel, key=key), strict=True):
         assert a["key"] == b["key"] and a["regime"] == b["regime"]
