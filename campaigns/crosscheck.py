@@ -22,7 +22,7 @@ import numpy as np
 
 from stickslip.analysis import load_run
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
-from stickslip.analysis.slips import SLIDING_REGIMES
+from stickslip.analysis.slips import SLIDING_REGIMES, detect_slips
 from stickslip.campaigns import registry
 from stickslip.campaigns.ensemble import member_runs
 from stickslip.campaigns.tradeoff import stick_slip_t_end
@@ -71,13 +71,34 @@ def _estimates(runs) -> dict[str, Estimate]:
     }
 
 
-def model_estimates(model: str, p: ContinuumParameters, slips: int = 8) -> dict[str, Estimate]:
+MAX_MODEL_T_END = 20000.0
+"""The longest continuum run of the table [sqrt(d_p/g)]: a model whose solid holds far past
+the MD's onset (calibrated constants can put delta_c far up) gets this long to slip."""
+
+
+def model_estimates(
+    model: str, p: ContinuumParameters, slips: int = 8, max_t_end: float = MAX_MODEL_T_END
+) -> dict[str, Estimate]:
     """A continuum model's statistics over ``slips`` slips after the first (from rest, the
-    paper's noise)."""
+    paper's noise).
+
+    The run lasts :func:`stick_slip_t_end` for ``2 slips`` (its period estimate, from the
+    paper's constants, runs short at large V0); where that held fewer than ``slips + 1``
+    slips it is run again from rest, as long as the first onset and the periods seen say the
+    slips need (the first onset again per missing period while no period is seen), up to
+    ``max_t_end``.
+    """
     entry = registry.get(model)
-    t_end = stick_slip_t_end(p, 2 * slips)  # its period estimate runs short at large V0
-    run = entry.run(p, Noise(rate=NOISE_RATE), entry.settings(), t_end=t_end)
-    return _estimates([run])
+    t_end = stick_slip_t_end(p, 2 * slips)
+    while True:
+        run = entry.run(p, Noise(rate=NOISE_RATE), entry.settings(), t_end=t_end)
+        events = detect_slips(run)
+        if len(events) > slips or t_end >= max_t_end:
+            return _estimates([run])
+        first = events[0].onset if events else t_end
+        onsets = [e.onset for e in events]
+        period = (onsets[-1] - onsets[0]) / (len(onsets) - 1) if len(onsets) > 1 else first
+        t_end = min(max(1.1 * (first + slips * period), 2.0 * run.series.t[-1]), max_t_end)
 
 
 def z_score(model: Estimate, md: Estimate) -> float:
@@ -121,6 +142,7 @@ def crosscheck(
     calibrations: Mapping[str, Mapping[str, float]] | None = None,
     *,
     slips: int = 8,
+    max_t_end: float = MAX_MODEL_T_END,
     say: Callable[[str], None] = lambda text: None,
 ) -> list[dict]:
     """The table's rows: one per (scene, observable), every column's estimate (with the
@@ -131,11 +153,14 @@ def crosscheck(
     for (V0, kappa), folder in md_folders.items():
         say(f"scene V0 = {V0:g}, kappa = {kappa:g}")
         paper = ContinuumParameters(V0=V0, kappa=kappa)
-        columns = {"md": md_estimates(folder), "pde (paper)": model_estimates("pde", paper, slips)}
+        columns = {
+            "md": md_estimates(folder),
+            "pde (paper)": model_estimates("pde", paper, slips, max_t_end),
+        }
         for label, constants in (calibrations or {}).items():
             p = paper.replace(**constants)
             for model in CALIBRATED_MODELS:
-                columns[f"{model} ({label})"] = model_estimates(model, p, slips)
+                columns[f"{model} ({label})"] = model_estimates(model, p, slips, max_t_end)
         for name in OBSERVABLES:
             md = columns["md"][name]
             row = {"V0": V0, "kappa": kappa, "observable": name}

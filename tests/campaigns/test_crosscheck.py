@@ -73,9 +73,10 @@ def test_each_calibration_has_its_columns_and_a_model_that_never_slips_shows_its
     tmp_path,
 ):
     folder = _ensemble(tmp_path / "md", 0.03)
-    frozen = {"rho_star": 0.92, "delta_star": 0.28, "A": 0.0014}  # delta_c = 2.3: never fails
+    frozen = {"rho_star": 0.92, "delta_star": 0.28, "A": 1e-6}  # delta_c = 87: fails at t ~ 2e4
     calibrations = {"fit": frozen, "faster": {"eps": 0.03}}
-    record = {"rows": crosscheck.crosscheck({(0.03, 2.7): folder}, calibrations, slips=3)}
+    rows = crosscheck.crosscheck({(0.03, 2.7): folder}, calibrations, slips=3, max_t_end=2000)
+    record = {"rows": rows}
     names = crosscheck.column_names(calibrations)
     assert names == ["md", "pde (paper)", "pde (fit)", "reduced (fit)"] + [
         "pde (faster)",
@@ -97,3 +98,14 @@ def test_a_bad_variant_is_refused_before_anything_runs(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "variant = 'paper=x.toml'" in err and "no such calibration file" in err
     assert not out.exists()
+
+
+def test_a_model_slow_to_slip_runs_until_it_has_the_slips_asked_for():
+    # the committed least-squares calibration, rounded: delta_c = 2.31, so the first onset
+    # comes at t ~ 2.31 m/(kappa V0) = 1700, beyond the run the paper's constants would need
+    calibrated = dict(rho_star=0.92, delta_star=0.28, A=0.0014, mu_f=5e-4, q=5.06, D=0.112)
+    p = ContinuumParameters(V0=0.01, eps=5e-5, **calibrated)
+    assert crosscheck.stick_slip_t_end(p, 6) < 1700
+    found = crosscheck.model_estimates("reduced", p, slips=3)
+    assert found["period"].n >= 3 and found["period"].mean > 1000
+    assert found["onset_stress_ratio"].mean > 2.31  # not before Eq. 2's solid edge
