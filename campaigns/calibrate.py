@@ -491,9 +491,13 @@ def _fit_fluid(run, source, figs, out: Calibration, say) -> fits.FluidBranchFit 
         out.missing.update(dict.fromkeys(names, _reason(err)))
         return None
     out.constants += fits.calibrated_constants(result.fit, "fluid_branch", [source])
-    forms = fits.compare_forms(steps.delta[held], steps.rho[held], steps.rho_sem[held])
-    say(f"uniform: fluid branch, {forms.verdict}")
-    out.form_verdict = forms.verdict
+    try:
+        forms = fits.compare_forms(steps.delta[held], steps.rho[held], steps.rho_sem[held])
+        verdict = forms.verdict
+    except FIT_ERRORS as err:  # the power law needs more points than Eq. 2's form
+        verdict = f"other forms not compared ({_reason(err)})"
+    say(f"uniform: fluid branch, {verdict}")
+    out.form_verdict = verdict
     if math.isfinite(result.delta_c):
         out.derived.append(
             CalibratedConstant(
@@ -506,7 +510,7 @@ def _fit_fluid(run, source, figs, out: Calibration, say) -> fits.FluidBranchFit 
                 runs=(source,),
                 note="upper edge of bistability of Eq. 2's form, from rho_*, delta_*, A; "
                 f"measured failures {list(result.failure_edges)}, refreezes "
-                f"{list(result.refreeze_edges)}; forms of the fluid branch: {forms.verdict}",
+                f"{list(result.refreeze_edges)}; forms of the fluid branch: {verdict}",
             )
         )
     away = np.flatnonzero(~held)
