@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -143,34 +144,59 @@ def crosscheck(
     *,
     slips: int = 8,
     max_t_end: float = MAX_MODEL_T_END,
+    jobs: int = 1,
     say: Callable[[str], None] = lambda text: None,
 ) -> list[dict]:
     """The table's rows: one per (scene, observable), every column's estimate (with the
     model's regime) and each model's z against the MD. ``calibrations`` maps a label to
     calibrated constants (ContinuumParameters fields), each giving the columns "pde (LABEL)"
-    and "reduced (LABEL)"; without it only the paper's PDE is set against the MD."""
-    rows = []
-    for (V0, kappa), folder in md_folders.items():
-        say(f"scene V0 = {V0:g}, kappa = {kappa:g}")
+    and "reduced (LABEL)"; without it only the paper's PDE is set against the MD. The
+    continuum runs (one per scene and column) go ``jobs`` at a time in worker processes;
+    the table is the same for any ``jobs``."""
+    columns = {scene: {"md": md_estimates(folder)} for scene, folder in md_folders.items()}
+    runs = {}  # (scene, column): (model, parameters)
+    for V0, kappa in md_folders:
         paper = ContinuumParameters(V0=V0, kappa=kappa)
-        columns = {
-            "md": md_estimates(folder),
-            "pde (paper)": model_estimates("pde", paper, slips, max_t_end),
-        }
+        runs[(V0, kappa), "pde (paper)"] = ("pde", paper)
         for label, constants in (calibrations or {}).items():
-            p = paper.replace(**constants)
             for model in CALIBRATED_MODELS:
-                columns[f"{model} ({label})"] = model_estimates(model, p, slips, max_t_end)
+                runs[(V0, kappa), f"{model} ({label})"] = (model, paper.replace(**constants))
+    for (scene, column), estimates in _model_runs(runs, slips, max_t_end, jobs, say).items():
+        columns[scene][column] = estimates
+    rows = []
+    for (V0, kappa), scene_columns in columns.items():
+        order = ["md"] + [column for (scene, column) in runs if scene == (V0, kappa)]
         for name in OBSERVABLES:
-            md = columns["md"][name]
+            md = scene_columns["md"][name]
             row = {"V0": V0, "kappa": kappa, "observable": name}
-            for column, estimates in columns.items():
-                e = estimates[name]
+            for column in order:
+                e = scene_columns[column][name]
                 row[column] = {"mean": e.mean, "sem": e.sem, "n": e.n, "regime": e.regime}
                 if column != "md":
                     row[column]["z"] = z_score(e, md)
             rows.append(row)
     return rows
+
+
+def _model_runs(runs: dict, slips: int, max_t_end: float, jobs: int, say) -> dict:
+    """:func:`model_estimates` of every (scene, column): (model, parameters), ``jobs`` at a
+    time, each shown as it finishes."""
+
+    def shown(key, estimates):
+        (V0, kappa), column = key
+        say(f"V0 = {V0:g}, kappa = {kappa:g}: {column} done")
+        return estimates
+
+    if jobs <= 1:
+        return {
+            key: shown(key, model_estimates(*run, slips, max_t_end)) for key, run in runs.items()
+        }
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = {
+            pool.submit(model_estimates, *run, slips, max_t_end): key for key, run in runs.items()
+        }
+        done = {futures[f]: shown(futures[f], f.result()) for f in as_completed(futures)}
+    return {key: done[key] for key in runs}
 
 
 def model_sliding_threshold(model: str, p: ContinuumParameters) -> float:

@@ -7,6 +7,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -226,7 +227,8 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     calibrations = {"calibrated": calibrated(args)} if args.params else {}
     calibrations.update({label: read_constants(path) for label, path in files.items()})
     say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
-    rows = crosscheck.crosscheck(folders, calibrations, slips=args.slips, say=say)
+    jobs = args.jobs or os.cpu_count() or 1
+    rows = crosscheck.crosscheck(folders, calibrations, slips=args.slips, jobs=jobs, say=say)
     kappas = sorted({kappa for _, kappa in folders})
     sweep = Path(args.md_sweep) if args.md_sweep else None
     record = {
@@ -377,6 +379,9 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     x.add_argument("--md-sweep", default=None, help="an MD V0 sweep folder (the MD's threshold)")
     x.add_argument("--slips", type=int, default=8, help="continuum slips per scene (default 8)")
+    x.add_argument(
+        "--jobs", type=int, default=None, help="continuum runs at once (default: the cores)"
+    )
     x.add_argument("--out", required=True, help="folder for crosscheck.json, .md and the figure")
     x.add_argument("--quiet", action="store_true", help="no progress")
     add_params(x)

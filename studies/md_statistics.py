@@ -6,7 +6,9 @@ Each scene (V0, kappa) is an ensemble of ``--seeds`` packings run side by side
 together hold ``--slips`` complete slips after each seed's first (the preloaded spring's
 jump); everything is resumable (run the same command again: finished segments are read,
 stopped ones resumed). The pooled statistics of every scene go to ``OUT/statistics.json``
-with the MD parameters, the events per seed, the rounds and the wall time.
+with the MD parameters, the events per seed, the rounds and the wall time; each finished
+scene's segment files (without their checkpoints) are copied to ``OUT/<scene>/``, an ensemble
+folder that ``stickslip crosscheck --md`` reads.
 
     python studies/md_statistics.py --runs runs/md_statistics --out data/md_statistics
 """
@@ -15,18 +17,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 import time
 from pathlib import Path
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
-from stickslip.campaigns.ensemble import EnsembleSpec, run_ensemble
+from stickslip.campaigns.ensemble import RECORD, EnsembleSpec, run_ensemble
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import git_commit
 
-# (V0, kappa): segment length, about four of the periods seen at 3000 grains (data/md)
+# (V0, kappa): segment length [sqrt(d_p/g)], so that two rounds of two seeds hold about 20
+# slips at the periods seen at 3000 grains (63 at V0 = 0.01; a first slip after ~65)
 SCENES = {
-    (0.01, 2.7): 350.0,
+    (0.01, 2.7): 400.0,
     (0.03, 2.7): 150.0,
     (0.1, 2.7): 100.0,
     (0.01, 10.0): 120.0,
@@ -36,6 +40,14 @@ PAPER_SIZE = {"grains": 3000, "Lx": 100.0, "m": 20.0, "preload": 0.25}
 
 def scene_folder(runs: Path, V0: float, kappa: float) -> Path:
     return runs / f"V{V0:g}_kappa{kappa:g}"
+
+
+def keep_segments(folder: Path, kept: Path) -> None:
+    """Copy an ensemble folder's record and segment files, not its checkpoints, to ``kept``."""
+    for source in [folder / RECORD, *sorted(folder.glob("seed*/segment*.h5"))]:
+        target = kept / source.relative_to(folder)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(source, target)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,8 +96,9 @@ def main(argv: list[str] | None = None) -> int:
             "dt": runs[0].parameters["dt"],
             "statistics": pooled,
             "folder": str(folder),
+            "kept": folder.name,
         }
-        args.out.mkdir(parents=True, exist_ok=True)
+        keep_segments(folder, args.out / folder.name)
         record = {
             "command": " ".join(["python", "studies/md_statistics.py", *(argv or sys.argv[1:])]),
             "git_commit": git_commit(),

@@ -109,3 +109,16 @@ def test_a_model_slow_to_slip_runs_until_it_has_the_slips_asked_for():
     found = crosscheck.model_estimates("reduced", p, slips=3)
     assert found["period"].n >= 3 and found["period"].mean > 1000
     assert found["onset_stress_ratio"].mean > 2.31  # not before Eq. 2's solid edge
+
+
+def test_the_continuum_runs_in_worker_processes_give_the_same_table(tmp_path):
+    folder = _ensemble(tmp_path / "md", 0.03, seeds=(1,))
+    scenes = {(0.03, 2.7): folder}
+    calibrations = {"faster": {"eps": 0.03}}
+    shown = []
+    serial = crosscheck.crosscheck(scenes, calibrations, slips=3)
+    parallel = crosscheck.crosscheck(scenes, calibrations, slips=3, jobs=2, say=shown.append)
+    assert parallel == serial
+    assert sorted(shown) == sorted(
+        f"V0 = 0.03, kappa = 2.7: {c} done" for c in crosscheck.column_names(calibrations)[1:]
+    )
