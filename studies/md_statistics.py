@@ -6,7 +6,9 @@ Each scene (V0, kappa) is an ensemble of ``--seeds`` packings run side by side
 together hold ``--slips`` complete slips after each seed's first (the preloaded spring's
 jump); everything is resumable (run the same command again: finished segments are read,
 stopped ones resumed). The pooled statistics of every scene go to ``OUT/statistics.json``
-with the MD parameters, the events per seed, the rounds and the wall time; each finished
+with the MD parameters, each event's values per seed, how many slips leave the spring's
+deflection below m delta_*/kappa (the paper's delta_* = 0.25; its claim for MD), the rounds
+and the wall time; each finished
 scene's segment files (without their checkpoints) are copied to ``OUT/<scene>/``, an ensemble
 folder that ``stickslip crosscheck --md`` reads.
 
@@ -23,7 +25,9 @@ import time
 from pathlib import Path
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.analysis.slips import event_values
 from stickslip.campaigns.ensemble import RECORD, EnsembleSpec, run_ensemble
+from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import git_commit
 
@@ -48,6 +52,20 @@ def keep_segments(folder: Path, kept: Path) -> None:
         target = kept / source.relative_to(folder)
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(source, target)
+
+
+def events_per_seed(runs: list) -> dict[str, list[list[float]]]:
+    """Each per-event statistic, one list per seed (the events after each seed's first)."""
+    per_run = [event_values(run) for run in runs]
+    return {name: [values[name] for values in per_run] for name in per_run[0]}
+
+
+def below_threshold(runs: list, kappa: float) -> dict:
+    """How many slips end with |Delta| below m delta_*/kappa, the paper's delta_*."""
+    threshold = PAPER_SIZE["m"] * ContinuumParameters().delta_star / kappa
+    after = [x for run in runs for x in event_values(run)["deflection_min"]]
+    below = sum(bool(x < threshold) for x in after)
+    return {"threshold": threshold, "below": below, "of": len(after)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
             "md_wall_s": sum(run.wall_time_s for run in runs),
             "dt": runs[0].parameters["dt"],
             "statistics": pooled,
+            "events": events_per_seed(runs),
+            "below_m_delta_star_over_kappa": below_threshold(runs, kappa),
             "folder": str(folder),
             "kept": folder.name,
         }
