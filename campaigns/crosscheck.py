@@ -13,10 +13,11 @@ their standard errors from their own slips (the noise makes them scatter a littl
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Mapping
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,8 @@ from stickslip.campaigns import registry
 from stickslip.campaigns.ensemble import member_runs
 from stickslip.campaigns.tradeoff import stick_slip_t_end
 from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.core.atomic import write_text_atomic
+from stickslip.core.keys import content_key
 from stickslip.core.paper import NOISE_RATE
 from stickslip.core.sweeptable import read_table
 
@@ -145,6 +148,7 @@ def crosscheck(
     slips: int = 8,
     max_t_end: float = MAX_MODEL_T_END,
     jobs: int = 1,
+    store: Path | None = None,
     say: Callable[[str], None] = lambda text: None,
 ) -> list[dict]:
     """The table's rows: one per (scene, observable), every column's estimate (with the
@@ -152,7 +156,9 @@ def crosscheck(
     calibrated constants (ContinuumParameters fields), each giving the columns "pde (LABEL)"
     and "reduced (LABEL)"; without it only the paper's PDE is set against the MD. The
     continuum runs (one per scene and column) go ``jobs`` at a time in worker processes;
-    the table is the same for any ``jobs``."""
+    the table is the same for any ``jobs``. With a ``store`` folder each run's estimates are
+    kept there under a key of everything that determines them (model, physics, settings,
+    noise, ``slips``, ``max_t_end``) and reused when asked again."""
     columns = {scene: {"md": md_estimates(folder)} for scene, folder in md_folders.items()}
     runs = {}  # (scene, column): (model, parameters)
     for V0, kappa in md_folders:
@@ -161,7 +167,8 @@ def crosscheck(
         for label, constants in (calibrations or {}).items():
             for model in CALIBRATED_MODELS:
                 runs[(V0, kappa), f"{model} ({label})"] = (model, paper.replace(**constants))
-    for (scene, column), estimates in _model_runs(runs, slips, max_t_end, jobs, say).items():
+    found = _model_runs(runs, slips, max_t_end, jobs, store, say)
+    for (scene, column), estimates in found.items():
         columns[scene][column] = estimates
     rows = []
     for (V0, kappa), scene_columns in columns.items():
@@ -178,25 +185,57 @@ def crosscheck(
     return rows
 
 
-def _model_runs(runs: dict, slips: int, max_t_end: float, jobs: int, say) -> dict:
+def _model_runs(runs: dict, slips: int, max_t_end: float, jobs: int, store, say) -> dict:
     """:func:`model_estimates` of every (scene, column): (model, parameters), ``jobs`` at a
-    time, each shown as it finishes."""
+    time, each shown as it finishes; those kept in ``store`` are read instead."""
+    paths = {key: _stored_path(store, *run, slips, max_t_end) for key, run in runs.items()}
+    done = {key: _read_estimates(path) for key, path in paths.items() if path and path.exists()}
+    for key in done:
+        say(f"V0 = {key[0][0]:g}, kappa = {key[0][1]:g}: {key[1]} read from {paths[key]}")
 
-    def shown(key, estimates):
+    def finished(key, estimates):
+        if paths[key]:
+            _write_estimates(paths[key], estimates)
         (V0, kappa), column = key
         say(f"V0 = {V0:g}, kappa = {kappa:g}: {column} done")
-        return estimates
+        done[key] = estimates
 
+    todo = {key: run for key, run in runs.items() if key not in done}
     if jobs <= 1:
-        return {
-            key: shown(key, model_estimates(*run, slips, max_t_end)) for key, run in runs.items()
-        }
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {
-            pool.submit(model_estimates, *run, slips, max_t_end): key for key, run in runs.items()
-        }
-        done = {futures[f]: shown(futures[f], f.result()) for f in as_completed(futures)}
+        for key, run in todo.items():
+            finished(key, model_estimates(*run, slips, max_t_end))
+    elif todo:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {
+                pool.submit(model_estimates, *run, slips, max_t_end): key
+                for key, run in todo.items()
+            }
+            for future in as_completed(futures):
+                finished(futures[future], future.result())
     return {key: done[key] for key in runs}
+
+
+def _stored_path(store, model: str, p: ContinuumParameters, slips: int, max_t_end: float):
+    if store is None:
+        return None
+    determined_by = {
+        "model": model,
+        "physics": p.as_dict(),
+        "settings": registry.get(model).settings(),
+        "noise_rate": NOISE_RATE,
+        "slips": slips,
+        "max_t_end": max_t_end,
+    }
+    return Path(store) / f"{model}-{content_key(determined_by)}.json"
+
+
+def _write_estimates(path: Path, estimates: dict[str, Estimate]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(path, json.dumps({n: asdict(e) for n, e in estimates.items()}, indent=1))
+
+
+def _read_estimates(path: Path) -> dict[str, Estimate]:
+    return {n: Estimate(**e) for n, e in json.loads(path.read_text()).items()}
 
 
 def model_sliding_threshold(model: str, p: ContinuumParameters) -> float:

@@ -22,7 +22,6 @@ quarter of the plate weight; its caption says so. Each MD run is a process of it
 
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 from pathlib import Path
@@ -31,6 +30,7 @@ from stickslip.analysis import load_run
 from stickslip.campaigns import registry
 from stickslip.campaigns.sweep import SweepSpec, run_sweep
 from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.core.keys import content_key
 from stickslip.core.paper import FIGURE_KAPPAS, FIGURE_NOISES, NOISE_RATE, NOISE_STEP
 from stickslip.core.resources import kept_md_run
 from stickslip.core.runformat import RunFileError, write_run
@@ -40,7 +40,7 @@ MD_T_END = {0.01: 250.0, 0.1: 100.0}
 
 
 def _key(recipe: dict) -> str:
-    return hashlib.sha256(json.dumps(recipe, sort_keys=True).encode()).hexdigest()[:16]
+    return content_key(recipe)
 
 
 def _cached(path: Path, recipe: dict, make) -> Path:

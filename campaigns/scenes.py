@@ -26,7 +26,6 @@ go to MD, which reports its standard error over the slips instead.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import tomllib
@@ -47,6 +46,7 @@ from stickslip.campaigns.tradeoff import (
     stick_slip_t_end,
 )
 from stickslip.continuum.parameters import ContinuumParameters
+from stickslip.core.keys import content_key
 from stickslip.core.resources import scene_file, shipped_table
 from stickslip.core.tradetable import parse_settings, read_table
 from stickslip.core.validation import ParameterError, in_range, one_of, positive, raise_problems
@@ -370,8 +370,7 @@ def _relative_spread(question: str) -> float:
 
 
 def _key(scene: Scene, settings: dict) -> str:
-    text = json.dumps({"question": scene.question, "settings": settings}, sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:12]
+    return content_key({"question": scene.question, "settings": settings}, length=12)
 
 
 def load_table(path: str | Path | None = None) -> list[dict]:

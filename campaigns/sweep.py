@@ -28,7 +28,6 @@ kn, ...; MDParameters fields) and ``cache`` the packing cache.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import multiprocessing
@@ -47,6 +46,7 @@ from stickslip.analysis.slips import slip_statistics
 from stickslip.campaigns import registry
 from stickslip.campaigns.sweep_dask import LOCAL, connect, run_on_cluster
 from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.core.keys import content_key
 from stickslip.core.paper import NOISE_RATE
 from stickslip.core.runformat import RunFileError, remove_temporaries, write_run
 from stickslip.core.sweeptable import write_table
@@ -149,8 +149,7 @@ def _key(spec: SweepSpec, p: ContinuumParameters, t_end: float, start: str) -> s
     }
     if spec.settings:
         determined_by["settings"] = spec.settings
-    text = json.dumps(determined_by, sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return content_key(determined_by)
 
 
 def _first_state(spec: SweepSpec, p: ContinuumParameters, direction: str):

@@ -228,7 +228,10 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     calibrations.update({label: read_constants(path) for label, path in files.items()})
     say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
     jobs = args.jobs or os.cpu_count() or 1
-    rows = crosscheck.crosscheck(folders, calibrations, slips=args.slips, jobs=jobs, say=say)
+    store = Path(args.out) / "models"
+    rows = crosscheck.crosscheck(
+        folders, calibrations, slips=args.slips, jobs=jobs, store=store, say=say
+    )
     kappas = sorted({kappa for _, kappa in folders})
     sweep = Path(args.md_sweep) if args.md_sweep else None
     record = {

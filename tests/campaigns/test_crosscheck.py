@@ -122,3 +122,19 @@ def test_the_continuum_runs_in_worker_processes_give_the_same_table(tmp_path):
     assert sorted(shown) == sorted(
         f"V0 = 0.03, kappa = 2.7: {c} done" for c in crosscheck.column_names(calibrations)[1:]
     )
+
+
+def test_kept_continuum_runs_are_reused_and_a_changed_constant_runs_again(tmp_path, monkeypatch):
+    scenes = {(0.03, 2.7): _ensemble(tmp_path / "md", 0.03, seeds=(1,))}
+    store = tmp_path / "models"
+    first = crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store)
+    assert len(list(store.glob("*.json"))) == 3  # pde (paper), pde (c), reduced (c)
+
+    def refused(*args):
+        raise AssertionError("a kept run was run again")
+
+    monkeypatch.setattr(crosscheck, "model_estimates", refused)
+    again = crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store)
+    assert json.dumps(again) == json.dumps(first)  # NaN-safe equality
+    with pytest.raises(AssertionError, match="run again"):
+        crosscheck.crosscheck(scenes, {"c": {"eps": 0.031}}, slips=3, store=store)
