@@ -53,15 +53,19 @@ def main(argv: list[str] | None = None) -> int:
             for name, (extra, _) in configurations.items():
                 out = work / f"{name.replace(' ', '_')}_{repeat}"
                 walls[name].append(timed([*base, *cache, *extra, "--out", str(out)]))
-    print(f"{args.grains} grains, Lx {args.Lx:g}, {args.t_end:g} time units per seed; "
-          f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(
+        f"{args.grains} grains, Lx {args.Lx:g}, {args.t_end:g} time units per seed; "
+        f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
+    )
     sequential = None
     for name, (_, seeds) in configurations.items():
         wall = statistics.median(walls[name])
         throughput = seeds * args.t_end / wall
         sequential = sequential or throughput
-        print(f"{name:<30} {wall:7.1f} s  {throughput:7.3f} time units/s  "
-              f"{throughput / sequential:5.2f}x")
+        print(
+            f"{name:<30} {wall:7.1f} s  {throughput:7.3f} time units/s  "
+            f"{throughput / sequential:5.2f}x"
+        )
     return 0
 
 

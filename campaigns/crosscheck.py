@@ -116,18 +116,22 @@ def z_score(model: Estimate, md: Estimate) -> float:
 
 
 def md_sliding_threshold(sweep_folder: Path, kappa: float = 2.7) -> dict | None:
-    """From an MD V0 sweep (``stickslip sweep --model md``): the lowest V0 of each direction
-    at which the MD slides at ``kappa`` (a sliding regime), and the window where the up
-    branch still stick-slips while the down branch slides (both coexist); None if the sweep
-    has no chain at ``kappa``."""
+    """From an MD V0 sweep (``stickslip sweep --model md``): for each direction the lowest V0
+    from which every point of the sweep at or above it slides at ``kappa`` (a sliding regime;
+    a short point that slides below one that stick-slips does not count), and the window
+    where the up branch still stick-slips while the down branch slides (both coexist); None
+    if the sweep has no chain at ``kappa``."""
     rows = [r for r in read_table(Path(sweep_folder) / "sweep.csv") if r["kappa"] == kappa]
     if not rows:
         return None
     out = {}
     for direction in ("up", "down"):
-        mine = sorted((r for r in rows if r["direction"] == direction), key=lambda r: r["V0"])
-        sliding = [r["V0"] for r in mine if r["regime"] in SLIDING_REGIMES]
-        out[direction] = min(sliding) if sliding else math.nan
+        mine = sorted((r for r in rows if r["direction"] == direction), key=lambda r: -r["V0"])
+        out[direction] = math.nan
+        for r in mine:  # from the top down, while it slides
+            if r["regime"] not in SLIDING_REGIMES:
+                break
+            out[direction] = r["V0"]
     out["coexistence"] = (out["down"], out["up"]) if out["down"] < out["up"] else None
     return out
 

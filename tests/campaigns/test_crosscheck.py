@@ -13,6 +13,7 @@ from stickslip.cli import main
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.continuum.reduced import run_reduced
 from stickslip.core.runformat import write_run
+from stickslip.core.sweeptable import COLUMNS, write_table
 
 
 def _ensemble(folder, V0, seeds=(1, 2)):
@@ -138,3 +139,24 @@ def test_kept_continuum_runs_are_reused_and_a_changed_constant_runs_again(tmp_pa
     assert json.dumps(again) == json.dumps(first)  # NaN-safe equality
     with pytest.raises(AssertionError, match="run again"):
         crosscheck.crosscheck(scenes, {"c": {"eps": 0.031}}, slips=3, store=store)
+
+
+def test_the_md_threshold_is_where_every_point_above_slides(tmp_path):
+    # the committed MD sweep's pattern: the up branch slides for one short point at 0.158,
+    # stick-slips at 0.251 and 0.398 and slides from 0.631; the down branch slides to 0.398
+    regimes = {
+        "up": ["stick-slip", "oscillating sliding", "stick-slip", "stick-slip", "sliding"],
+        "down": ["stick-slip", "stick-slip", "stick-slip", "sliding", "sliding"],
+    }
+    V0s = [0.1, 0.158, 0.251, 0.398, 0.631]
+    rows = [
+        dict.fromkeys(COLUMNS, math.nan)
+        | {"model": "md", "kappa": 2.7, "direction": d, "index": i, "V0": v, "regime": r}
+        for d, chain in regimes.items()
+        for i, (v, r) in enumerate(zip(V0s, chain, strict=True))
+    ]
+    write_table(rows, tmp_path / "sweep.csv")
+    found = crosscheck.md_sliding_threshold(tmp_path, 2.7)
+    assert (found["up"], found["down"]) == (0.631, 0.398)
+    assert found["coexistence"] == (0.398, 0.631)
+    assert crosscheck.md_sliding_threshold(tmp_path, 10.0) is None
