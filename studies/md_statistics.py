@@ -8,9 +8,8 @@ jump); everything is resumable (run the same command again: finished segments ar
 stopped ones resumed). The pooled statistics of every scene go to ``OUT/statistics.json``
 with the MD parameters, each event's values per seed, how many slips leave the spring's
 deflection below m delta_*/kappa (the paper's delta_* = 0.25; its claim for MD), the rounds
-and the wall time; each finished
-scene's segment files (without their checkpoints) are copied to ``OUT/<scene>/``, an ensemble
-folder that ``stickslip crosscheck --md`` reads.
+and the wall time; each finished scene's complete segment files (without their checkpoints)
+are copied to ``OUT/<scene>/``, an ensemble folder that ``stickslip crosscheck --md`` reads.
 
     python studies/md_statistics.py --runs runs/md_statistics --out data/md_statistics
 """
@@ -26,13 +25,19 @@ from pathlib import Path
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.analysis.slips import event_values
-from stickslip.campaigns.ensemble import RECORD, EnsembleSpec, run_ensemble
+from stickslip.campaigns.ensemble import (
+    RECORD,
+    EnsembleSpec,
+    completed_segments,
+    run_ensemble,
+    segment_path,
+)
 from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import git_commit
 
-# (V0, kappa): segment length [sqrt(d_p/g)], so that two rounds of two seeds hold about 20
-# slips at the periods seen at 3000 grains (63 at V0 = 0.01; a first slip after ~65)
+# (V0, kappa): segment length [sqrt(d_p/g)], a few of the periods seen at 3000 grains, so that
+# two or three rounds of two seeds hold 20 slips (V0 = 0.01 needs ~2 x 400: period ~60-75)
 SCENES = {
     (0.01, 2.7): 400.0,
     (0.03, 2.7): 150.0,
@@ -46,9 +51,12 @@ def scene_folder(runs: Path, V0: float, kappa: float) -> Path:
     return runs / f"V{V0:g}_kappa{kappa:g}"
 
 
-def keep_segments(folder: Path, kept: Path) -> None:
-    """Copy an ensemble folder's record and segment files, not its checkpoints, to ``kept``."""
-    for source in [folder / RECORD, *sorted(folder.glob("seed*/segment*.h5"))]:
+def keep_segments(folder: Path, seeds: tuple[int, ...], kept: Path) -> None:
+    """Copy an ensemble folder's record and the segments every seed has complete, not their
+    checkpoints nor a stopped segment, to ``kept``."""
+    n = completed_segments(folder, seeds)
+    segments = [segment_path(folder, seed, i) for seed in seeds for i in range(n)]
+    for source in [folder / RECORD, *segments]:
         target = kept / source.relative_to(folder)
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(source, target)
@@ -60,10 +68,11 @@ def events_per_seed(runs: list) -> dict[str, list[list[float]]]:
     return {name: [values[name] for values in per_run] for name in per_run[0]}
 
 
-def below_threshold(runs: list, kappa: float) -> dict:
-    """How many slips end with |Delta| below m delta_*/kappa, the paper's delta_*."""
+def below_threshold(events: dict[str, list[list[float]]], kappa: float) -> dict:
+    """How many slips (:func:`events_per_seed`) end with |Delta| below m delta_*/kappa, the
+    paper's delta_*."""
     threshold = PAPER_SIZE["m"] * ContinuumParameters().delta_star / kappa
-    after = [x for run in runs for x in event_values(run)["deflection_min"]]
+    after = [x for seed in events["deflection_min"] for x in seed]
     below = sum(bool(x < threshold) for x in after)
     return {"threshold": threshold, "below": below, "of": len(after)}
 
@@ -101,6 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             say(f"V0 = {V0:g}, kappa = {kappa:g}: round {rounds}, {slips} slips")
             if slips >= args.slips:
                 break
+        events = events_per_seed(runs)
         results[f"V0={V0:g} kappa={kappa:g}"] = {
             "V0": V0,
             "kappa": kappa,
@@ -113,12 +123,12 @@ def main(argv: list[str] | None = None) -> int:
             "md_wall_s": sum(run.wall_time_s for run in runs),
             "dt": runs[0].parameters["dt"],
             "statistics": pooled,
-            "events": events_per_seed(runs),
-            "below_m_delta_star_over_kappa": below_threshold(runs, kappa),
+            "events": events,
+            "below_m_delta_star_over_kappa": below_threshold(events, kappa),
             "folder": str(folder),
             "kept": folder.name,
         }
-        keep_segments(folder, args.out / folder.name)
+        keep_segments(folder, spec.seeds, args.out / folder.name)
         record = {
             "command": " ".join(["python", "studies/md_statistics.py", *(argv or sys.argv[1:])]),
             "git_commit": git_commit(),
