@@ -10,8 +10,11 @@ with the MD parameters, each event's values per seed, how many slips leave the s
 deflection below m delta_*/kappa (the paper's delta_* = 0.25; its claim for MD), the rounds
 and the wall time; each finished scene's complete segment files (without their checkpoints)
 are copied to ``OUT/<scene>/``, an ensemble folder that ``stickslip crosscheck --md`` reads.
+``--table`` prints the statistics of ``OUT/statistics.json`` as the Markdown table of
+docs/results.md and runs nothing.
 
     python studies/md_statistics.py --runs runs/md_statistics --out data/md_statistics
+    python studies/md_statistics.py --out data/md_statistics --table
 """
 
 from __future__ import annotations
@@ -45,6 +48,15 @@ SCENES = {
     (0.01, 10.0): 120.0,
 }
 PAPER_SIZE = {"grains": 3000, "Lx": 100.0, "m": 20.0, "preload": 0.25}
+TABLE_ROWS = {  # docs/results.md's row name of each pooled statistic
+    "period": "period",
+    "onset_stress_ratio": "onset \\|sigma\\|/m",
+    "slip_duration": "slip duration",
+    "deflection_drop": "deflection drop",
+    "deflection_min": "\\|Delta\\| after a slip",
+    "v_max": "V_m",
+    "precursor_lead": "precursor lead",
+}
 
 
 def scene_folder(runs: Path, V0: float, kappa: float) -> Path:
@@ -77,6 +89,26 @@ def below_threshold(events: dict[str, list[list[float]]], kappa: float) -> dict:
     return {"threshold": threshold, "below": below, "of": len(after)}
 
 
+def markdown_table(scenes: dict) -> str:
+    """The scenes of a statistics record as a Markdown table: each statistic's mean +- standard
+    error (number of slips), the slips ending below m delta_*/kappa, the time and the cost."""
+    columns = list(scenes.values())
+    head = [f"V0 = {c['V0']:g}, kappa = {c['kappa']:g}" for c in columns]
+    lines = ["| statistic | " + " | ".join(head) + " |", "|---" * (len(head) + 1) + "|"]
+    for name, label in TABLE_ROWS.items():
+        cells = [c["statistics"][name] for c in columns]
+        text = [f"{s['mean']:.3g} +- {s['sem']:.2g} ({s['n']})" for s in cells]
+        lines.append(f"| {label} | " + " | ".join(text) + " |")
+    below = [c["below_m_delta_star_over_kappa"] for c in columns]
+    text = [f"{b['below']} of {b['of']} (m delta_*/kappa = {b['threshold']:.3g})" for b in below]
+    lines.append("| slips ending below m delta_*/kappa | " + " | ".join(text) + " |")
+    text = [f"{c['rounds']} x {c['t_segment']:g}" for c in columns]
+    lines.append("| time units per seed | " + " | ".join(text) + " |")
+    text = [f"{c['md_wall_s']:.0f} s" for c in columns]
+    lines.append("| MD wall time, both seeds | " + " | ".join(text) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("runs") / "md_statistics")
@@ -87,14 +119,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-rounds", type=int, default=20)
     parser.add_argument("--scene", default=None, help="only this scene, V0,kappa")
     parser.add_argument("--cache", default=None, help="packing cache")
+    parser.add_argument("--table", action="store_true", help="print OUT's table, run nothing")
     args = parser.parse_args(argv)
+    record_path = args.out / "statistics.json"
+    if args.table:
+        print(markdown_table(json.loads(record_path.read_text())["scenes"]))
+        return 0
     scenes = SCENES
     if args.scene:
         V0, kappa = (float(x) for x in args.scene.split(","))
         scenes = {(V0, kappa): SCENES[(V0, kappa)]}
     say = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
     results = {}
-    record_path = args.out / "statistics.json"
     if record_path.exists():
         results = json.loads(record_path.read_text())["scenes"]
     for (V0, kappa), t_segment in scenes.items():
