@@ -430,9 +430,9 @@ def md_tradeoff(
     for res in accepted:
         for settings in replica_settings(study, res):
             distinct[settings_text(settings)] = settings
-    tasks = []
-    for text, settings in distinct.items():
-        for scene in SCENES:
+    tasks = []  # every setting's first scene before any second: the runs at once then need
+    for scene in SCENES:  # distinct packings, and the second scene's are cached
+        for text, settings in distinct.items():
             p = scene_parameters(study, settings, scene)
             path = runs / run_file_name(settings, scene)
             tasks.append(((text, scene), p, path, cache, quiet, reuse, scene, text))
