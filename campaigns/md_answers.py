@@ -61,31 +61,54 @@ def observed_spread(runs: list, statistic: str) -> tuple[float, float]:
     return spread, float(np.clip(np.mean(lags), 0.0, 0.9)) if lags else 0.0
 
 
+def cheapest_indistinguishable(rows: list[dict], knob: str, observables: list[str]) -> dict:
+    """The cheapest setting of ``knob`` in the MD trade table's ``rows`` whose measured value
+    of every one of ``observables`` is within one combined standard error of the finest
+    setting's, |value - finest| <= (sem^2 + sem_finest^2)^(1/2): the table cannot tell the
+    two apart.
+
+    Returns ``value`` (the setting), ``finest`` (its value), ``cost_ratio`` (the setting's
+    cost per time unit over the finest's) and ``z``, each observable's difference in
+    combined standard errors; an empty dict where the table has no series of ``knob``.
+    """
+    found: dict[float, dict] = {}  # knob value -> {"cost", "finest", "z": {observable: z}}
+    for observable in observables:
+        series = [r for r in rows if r["knob"] == knob and r["observable"] == observable]
+        if not series:
+            return {}
+        finest = max(series, key=lambda r: r["knob_value"])
+        for r in series:
+            z = abs(r["value"] - finest["value"]) / math.hypot(r["sem"], finest["sem"])
+            entry = found.setdefault(r["knob_value"], {"cost": r["cost"], "z": {}})
+            entry["z"][observable] = 0.0 if r is finest else z
+            entry["finest"] = finest
+    admissible = [v for v, e in found.items() if all(z <= 1.0 for z in e["z"].values())]
+    best = min(admissible, key=lambda v: found[v]["cost"])
+    finest = found[best]["finest"]
+    return {
+        "value": best,
+        "finest": finest["knob_value"],
+        "cost_ratio": found[best]["cost"] / finest["cost"],
+        "z": found[best]["z"],
+    }
+
+
 def choose_knobs(rows: list[dict], question: str) -> tuple[dict, str]:
     """The cheapest ``dt_factor`` and ``kn`` whose measured change of the statistic asked
-    for is within one combined standard error of the finest setting's (see the module doc);
-    returns them and the reason."""
+    for is within one combined standard error of the finest setting's
+    (:func:`cheapest_indistinguishable`); returns them and the reason."""
     name = question if question != "drop_size_distribution" else "deflection_drop"
-    mine = [r for r in rows if r["observable"] == name]
-    if not mine:
+    if not any(r["observable"] == name for r in rows):
         raise ParameterError([f"question = {question!r}: the MD trade table has no rows for it"])
     chosen, why = {}, []
     for knob in KNOB_SERIES:
-        series = [r for r in mine if r["knob"] == knob]
-        if not series:
+        best = cheapest_indistinguishable(rows, knob, [name])
+        if not best:
             continue
-        finest = next(r for r in series if r["rel_error"] == 0)
-        admissible = []
-        for r in series:
-            combined = math.hypot(r["sem"], finest["sem"])
-            if abs(r["value"] - finest["value"]) <= combined:
-                admissible.append(r)
-        best = min(admissible, key=lambda r: r["cost"])
-        chosen[knob] = best["knob_value"]
+        chosen[knob] = best["value"]
         why.append(
-            f"{knob} = {best['knob_value']:g}: the cheapest of {len(series)} in the MD table "
-            f"within one combined standard error of {knob} = {finest['knob_value']:g} "
-            f"({best['cost'] / finest['cost']:.2f}x its cost)"
+            f"{knob} = {best['value']:g}: the cheapest in the MD table within one combined "
+            f"standard error of {knob} = {best['finest']:g} ({best['cost_ratio']:.2f}x its cost)"
         )
     return chosen, "; ".join(why)
 

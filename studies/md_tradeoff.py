@@ -1,5 +1,7 @@
 """Run the MD side of the speed-for-accuracy table (:mod:`stickslip.campaigns.md_tradeoff`)
-and write ``md_tradeoff.csv``, ``md_tradeoff.json`` and ``md_pareto_<observable>.png``::
+and write ``md_tradeoff.csv``, ``md_tradeoff.json`` and ``md_pareto_<observable>.png``, with
+the cheapest ``dt_factor`` and ``kn`` the table cannot tell from the finest in any stick-slip
+statistic (what the defaults may move to)::
 
     python studies/md_tradeoff.py --out data/tradeoff [--quick] [--runs DIR] [--reuse]
 """
@@ -14,6 +16,7 @@ import time
 from pathlib import Path
 
 from stickslip.analysis.tradeoff_plots import plot_observable
+from stickslip.campaigns.md_answers import KNOB_SERIES, cheapest_indistinguishable
 from stickslip.campaigns.md_tradeoff import (
     DEFAULT_RUNS,
     QUICK,
@@ -77,6 +80,11 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_1min_start_end": [load_start[0], os.getloadavg()[0]],
         "cores": os.cpu_count(),
     }
+    stick_slip = [r for r in rows if r["scene"].startswith("stick-slip")]
+    observables = list(dict.fromkeys(r["observable"] for r in stick_slip))
+    record["supported_defaults"] = {  # what the defaults may move to, on this evidence
+        knob: cheapest_indistinguishable(stick_slip, knob, observables) for knob in KNOB_SERIES
+    }
     write_table(rows, args.out / "md_tradeoff.csv")
     json_path = write_text_atomic(args.out / "md_tradeoff.json", json.dumps(record, indent=1))
     plotted = [r for r in rows if r["rel_error"] > 0]  # the references: error 0 by definition
@@ -91,6 +99,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"failed, left out: {entry['scene']} {entry['settings']}: {entry['message']}")
     print(key_rows(rows))
     print(convergence_text(record))
+    for knob, found in record["supported_defaults"].items():
+        if found:
+            worst = max(found["z"].values())
+            print(
+                f"{knob}: the cheapest setting within one combined standard error of {knob} = "
+                f"{found['finest']:g} in every stick-slip statistic is {found['value']:g} "
+                f"({found['cost_ratio']:.2f}x its cost; largest z {worst:.2f})"
+            )
     print(
         f"\nwrote {args.out / 'md_tradeoff.csv'} ({len(rows)} rows), {json_path.name} and "
         f"{len(names)} Pareto plots in {record['provenance']['wall_s']:.0f} s"
