@@ -4,12 +4,14 @@ the cheapest ``dt_factor`` and ``kn`` the table cannot tell from the finest in a
 statistic (what the defaults may move to)::
 
     python studies/md_tradeoff.py --out data/tradeoff [--quick] [--runs DIR] [--reuse]
+    python studies/md_tradeoff.py --out data/tradeoff --table   # docs/md.md's table, no runs
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -19,6 +21,7 @@ from stickslip.analysis.tradeoff_plots import plot_observable
 from stickslip.campaigns.md_answers import KNOB_SERIES, cheapest_indistinguishable
 from stickslip.campaigns.md_tradeoff import (
     DEFAULT_RUNS,
+    KNOBS,
     QUICK,
     Study,
     convergence_text,
@@ -27,7 +30,61 @@ from stickslip.campaigns.md_tradeoff import (
 )
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import git_commit
-from stickslip.core.tradetable import write_table
+from stickslip.core.tradetable import parse_settings, read_table, settings_text, write_table
+
+OBSERVABLES = {  # the table's columns: observable, heading
+    "period": "period",
+    "slip_duration": "slip duration",
+    "onset_stress_ratio": "onset \\|sigma\\|/m",
+    "deflection_drop": "deflection drop",
+    "V_m": "V_m",
+    "sliding_stress_ratio": "sliding \\|sigma\\|/m",
+}
+
+
+def slips_of(record: dict, settings_column: str, knob: str) -> int:
+    """The slips of a setting's stick-slip runs (its replicas: seeds from its own)."""
+    settings = parse_settings(settings_column)
+    replicas = 1 if knob == "seed" else record["replicas"]
+    first = int(settings["seed"])
+    texts = {settings_text({**settings, "seed": first + k}) for k in range(replicas)}
+    runs = record["runs"]
+    return sum(e["slips"] for e in runs if e["scene"] == "stick-slip" and e["settings"] in texts)
+
+
+def markdown_table(rows: list[dict], record: dict) -> str:
+    """The study as docs/md.md's Markdown table: per setting its slips, its costs and, per
+    observable, value +- sem for each reference (and the seeds), else the error against the
+    reference and z, the difference in combined standard errors."""
+    cells: dict[tuple, dict] = {}
+    for r in rows:
+        cells.setdefault((r["knob"], r["knob_value"]), {})[r["observable"]] = r
+    heads = ["setting", "slips", "cost stick-slip / sliding [s per time unit]"]
+    lines = ["| " + " | ".join(heads + list(OBSERVABLES.values())) + " |"]
+    lines.append("|---" * (len(heads) + len(OBSERVABLES)) + "|")
+    order = sorted(cells, key=lambda kv: (KNOBS.index(kv[0]), (kv[0] != "seed") * -kv[1], kv[1]))
+    for knob, value in order:
+        mine = cells[(knob, value)]
+        first = next(iter(mine.values()))
+        costs = [mine[o]["cost"] for o in ("period", "sliding_stress_ratio") if o in mine]
+        line = [f"{knob} {value:g}", str(slips_of(record, first["settings"], knob))]
+        line.append(" / ".join(f"{c:.2f}" for c in costs))
+        for observable in OBSERVABLES:
+            r = mine.get(observable)
+            if r is None:
+                line.append("-")
+                continue
+            finest = max(
+                (c[observable] for (k, _), c in cells.items() if k == knob and observable in c),
+                key=lambda c: c["knob_value"],
+            )
+            if knob == "seed" or r is finest:
+                line.append(f"{r['value']:.3g} +- {r['sem']:.2g}")
+            else:
+                z = abs(r["value"] - finest["value"]) / math.hypot(r["sem"], finest["sem"])
+                line.append(f"{100 * r['rel_error']:.0f} % (z {z:.1f})")
+        lines.append("| " + " | ".join(line) + " |")
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -55,7 +112,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--jobs", type=int, default=1, help="MD runs at once (default 1)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--table", action="store_true", help="print OUT's table, run nothing")
     args = parser.parse_args(argv)
+    if args.table:
+        record = json.loads((args.out / "md_tradeoff.json").read_text())
+        print(markdown_table(read_table(args.out / "md_tradeoff.csv"), record))
+        return 0
     if args.out.exists() and not args.out.is_dir():
         parser.error(f"out = {str(args.out)!r} is a file; give a folder")
     args.out.mkdir(parents=True, exist_ok=True)
