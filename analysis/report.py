@@ -178,27 +178,31 @@ def table_rows(runs: Path) -> list[dict]:
 
 
 def write_report(folder: str | Path, captions: dict[str, str] | None = None) -> Path:
-    """Write ``folder/report.html`` from the figures and runs in ``folder``."""
+    """Write ``folder/report.html`` from what ``folder`` holds: the figures and runs of
+    ``stickslip figures`` (the paper's numbers against ours), the cross-check of
+    ``stickslip crosscheck`` (``crosscheck.json``), or both."""
     folder = Path(folder)
-    rows = table_rows(folder / "runs")
     parts = [
         "<!doctype html><meta charset='utf-8'><title>stickslip report</title>",
         "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}"
         "td,th{border:1px solid #aaa;padding:4px}table{border-collapse:collapse}</style>",
         "<h1>Stick-slip of a granular layer: paper against measurement</h1>",
-        "<table><tr><th>paper says</th><th>we measure</th><th>model</th>"
-        "<th>resolution</th><th>note</th></tr>",
     ]
-    for r in rows:
+    if (folder / "runs").is_dir():  # stickslip figures --out DIR
         parts.append(
-            "<tr>"
-            + "".join(
-                f"<td>{html.escape(str(r[k]))}</td>"
-                for k in ("paper", "measured", "model", "resolution", "note")
-            )
-            + "</tr>"
+            "<table><tr><th>paper says</th><th>we measure</th><th>model</th>"
+            "<th>resolution</th><th>note</th></tr>"
         )
-    parts.append("</table>")
+        for r in table_rows(folder / "runs"):
+            parts.append(
+                "<tr>"
+                + "".join(
+                    f"<td>{html.escape(str(r[k]))}</td>"
+                    for k in ("paper", "measured", "model", "resolution", "note")
+                )
+                + "</tr>"
+            )
+        parts.append("</table>")
     if (folder / "crosscheck.json").exists():  # stickslip crosscheck --out DIR
         record = read_record(folder / "crosscheck.json")
         parts.append("<h2>The theory against our MD</h2>")

@@ -111,11 +111,15 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     folder = Path(args.folder)
     captions_file = folder / "captions.json"
-    if not captions_file.exists():
+    if not captions_file.exists() and not (folder / "crosscheck.json").exists():
         raise ParameterError(
-            [f"folder = {str(folder)!r} has no figures: run stickslip figures --out {folder} first"]
+            [
+                f"folder = {str(folder)!r} has neither figures nor a cross-check: run "
+                f"stickslip figures --out {folder} or stickslip crosscheck --out {folder} first"
+            ]
         )
-    path = write_report(folder, json.loads(captions_file.read_text()))
+    captions = json.loads(captions_file.read_text()) if captions_file.exists() else {}
+    path = write_report(folder, captions)
     print(f"wrote {path}")
     return 0
 
@@ -151,7 +155,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     a.set_defaults(func=cmd_analyze)
 
     r2 = sub.add_parser("report", help="HTML page: figures and paper-vs-measured table")
-    r2.add_argument("folder", help="folder written by stickslip figures")
+    r2.add_argument("folder", help="folder written by stickslip figures or stickslip crosscheck")
     r2.set_defaults(func=cmd_report)
 
     c = sub.add_parser("compare", help="slip statistics of several runs side by side")

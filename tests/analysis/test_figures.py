@@ -76,3 +76,12 @@ def test_sweep_panel_and_coexistence_window(tmp_path):
     up = {r["V0"]: r["regime"] for r in rows if r["direction"] == "up"}
     assert window is not None and up[window[0]] == "stick-slip"
     assert coexistence_window(rows, 10.0) is None
+
+
+def test_crosscheck_panels_go_logarithmic_only_where_a_column_is_far_off():
+    from stickslip.analysis.figures.crosscheck import wants_log_axis
+
+    assert wants_log_axis([0.36, 0.37, 2.9])  # the calibrated onset beside the MD's
+    assert not wants_log_axis([4.6, 8.7, 16.7])  # slip durations: a linear axis reads them
+    assert not wants_log_axis([-0.2, 0.5, 10.0])  # a negative value has no log axis
+    assert not wants_log_axis([])

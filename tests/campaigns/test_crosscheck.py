@@ -67,6 +67,9 @@ def test_the_command_writes_the_table_the_report_shows(tmp_path):
     assert table.count("\n") == 1 + len(crosscheck.OBSERVABLES) + 1  # header, rows, threshold
     page = html_table(record)  # what stickslip report shows of a folder that holds it
     assert all(name in page for name in crosscheck.OBSERVABLES) and "z = " in page
+    assert main(["report", str(out)]) == 0  # a cross-check folder alone, no figures
+    report = (out / "report.html").read_text()
+    assert page in report and "crosscheck.png" in report and "paper says" not in report
     assert main(["crosscheck", "--md", f"0.03,2.7={tmp_path / 'none'}", "--out", str(out)]) == 2
 
 
