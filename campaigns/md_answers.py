@@ -61,36 +61,41 @@ def observed_spread(runs: list, statistic: str) -> tuple[float, float]:
     return spread, float(np.clip(np.mean(lags), 0.0, 0.9)) if lags else 0.0
 
 
-def cheapest_indistinguishable(rows: list[dict], knob: str, observables: list[str]) -> dict:
-    """The cheapest setting of ``knob`` in the MD trade table's ``rows`` whose measured value
-    of every one of ``observables`` is within one combined standard error of the finest
-    setting's, |value - finest| <= (sem^2 + sem_finest^2)^(1/2): the table cannot tell the
-    two apart.
-
-    Returns ``value`` (the setting), ``finest`` (its value), ``cost_ratio`` (the setting's
-    cost per time unit over the finest's) and ``z``, each observable's difference in
-    combined standard errors; an empty dict where the table has no series of ``knob``.
-    """
-    found: dict[float, dict] = {}  # knob value -> {"cost", "finest", "z": {observable: z}}
+def knob_differences(rows: list[dict], knob: str, observables: list[str]) -> dict[float, dict]:
+    """Each setting of ``knob`` in the MD trade table's ``rows`` against the finest:
+    ``cost_ratio`` (its cost per time unit over the finest's), ``z`` (each observable's
+    difference in combined standard errors, |value - finest| / (sem^2 + sem_finest^2)^(1/2))
+    and ``finest`` (the finest setting), by setting; empty where the table lacks a series."""
+    found: dict[float, dict] = {}
     for observable in observables:
         series = [r for r in rows if r["knob"] == knob and r["observable"] == observable]
         if not series:
             return {}
         finest = max(series, key=lambda r: r["knob_value"])
         for r in series:
-            z = abs(r["value"] - finest["value"]) / math.hypot(r["sem"], finest["sem"])
-            entry = found.setdefault(r["knob_value"], {"cost": r["cost"], "z": {}})
-            entry["z"][observable] = 0.0 if r is finest else z
-            entry["finest"] = finest
+            entry = found.setdefault(
+                r["knob_value"],
+                {"cost_ratio": r["cost"] / finest["cost"], "finest": finest["knob_value"]},
+            )
+            difference = abs(r["value"] - finest["value"])
+            combined = math.hypot(r["sem"], finest["sem"])
+            z = difference / combined if combined > 0 else (0.0 if difference == 0 else math.inf)
+            entry.setdefault("z", {})[observable] = 0.0 if r is finest else z
+    return found
+
+
+def cheapest_indistinguishable(rows: list[dict], knob: str, observables: list[str]) -> dict:
+    """The cheapest setting of ``knob`` whose every one of ``observables`` is within one
+    combined standard error of the finest setting's (:func:`knob_differences`, z <= 1): the
+    table cannot tell the two apart. Returns ``value`` (the setting) with its
+    :func:`knob_differences` entry; an empty dict where the table has no series of ``knob``.
+    """
+    found = knob_differences(rows, knob, observables)
     admissible = [v for v, e in found.items() if all(z <= 1.0 for z in e["z"].values())]
-    best = min(admissible, key=lambda v: found[v]["cost"])
-    finest = found[best]["finest"]
-    return {
-        "value": best,
-        "finest": finest["knob_value"],
-        "cost_ratio": found[best]["cost"] / finest["cost"],
-        "z": found[best]["z"],
-    }
+    if not admissible:
+        return {}
+    best = min(admissible, key=lambda v: found[v]["cost_ratio"])
+    return {"value": best, **found[best]}
 
 
 def choose_knobs(rows: list[dict], question: str) -> tuple[dict, str]:

@@ -17,8 +17,14 @@ import sys
 import time
 from pathlib import Path
 
+from scipy import stats
+
 from stickslip.analysis.tradeoff_plots import plot_observable
-from stickslip.campaigns.md_answers import KNOB_SERIES, cheapest_indistinguishable
+from stickslip.campaigns.md_answers import (
+    KNOB_SERIES,
+    cheapest_indistinguishable,
+    knob_differences,
+)
 from stickslip.campaigns.md_tradeoff import (
     DEFAULT_RUNS,
     KNOBS,
@@ -40,6 +46,22 @@ OBSERVABLES = {  # the table's columns: observable, heading
     "V_m": "V_m",
     "sliding_stress_ratio": "sliding \\|sigma\\|/m",
 }
+
+
+def joint_differences(rows: list[dict], knob: str, observables: list[str]) -> dict[str, dict]:
+    """Each coarser setting of ``knob`` against the finest in all ``observables`` at once:
+    its z per observable (:func:`knob_differences`), their sum of squares ``chi2`` and the
+    chance ``p`` of a sum that large from noise alone (chi^2 with one degree of freedom per
+    observable; the observables share their slips, so a rough guide)."""
+    out = {}
+    for value, entry in knob_differences(rows, knob, observables).items():
+        if value == entry["finest"]:
+            continue
+        chi2 = sum(z**2 for z in entry["z"].values())
+        dof = len(entry["z"])
+        p = float(stats.chi2.sf(chi2, dof))
+        out[f"{value:g}"] = {**entry, "chi2": chi2, "dof": dof, "p": p}
+    return out
 
 
 def slips_of(record: dict, settings_column: str, knob: str) -> int:
@@ -147,6 +169,9 @@ def main(argv: list[str] | None = None) -> int:
     record["supported_defaults"] = {  # what the defaults may move to, on this evidence
         knob: cheapest_indistinguishable(stick_slip, knob, observables) for knob in KNOB_SERIES
     }
+    record["joint_difference"] = {
+        knob: joint_differences(stick_slip, knob, observables) for knob in (*KNOB_SERIES, "grains")
+    }
     write_table(rows, args.out / "md_tradeoff.csv")
     json_path = write_text_atomic(args.out / "md_tradeoff.json", json.dumps(record, indent=1))
     plotted = [r for r in rows if r["rel_error"] > 0]  # the references: error 0 by definition
@@ -161,14 +186,21 @@ def main(argv: list[str] | None = None) -> int:
         print(f"failed, left out: {entry['scene']} {entry['settings']}: {entry['message']}")
     print(key_rows(rows))
     print(convergence_text(record))
-    for knob, found in record["supported_defaults"].items():
-        if found:
-            worst = max(found["z"].values())
+    for knob, settings in record["joint_difference"].items():
+        for value, entry in settings.items():
             print(
-                f"{knob}: the cheapest setting within one combined standard error of {knob} = "
-                f"{found['finest']:g} in every stick-slip statistic is {found['value']:g} "
-                f"({found['cost_ratio']:.2f}x its cost; largest z {worst:.2f})"
+                f"{knob} = {value}: every stick-slip statistic against {knob} = "
+                f"{entry['finest']:g}: largest z {max(entry['z'].values()):.2f}, sum of z^2 "
+                f"{entry['chi2']:.2f} on {entry['dof']} (p = {entry['p']:.2g}); "
+                f"{entry['cost_ratio']:.2f}x its cost"
             )
+    for knob, found in record["supported_defaults"].items():
+        if not found:
+            continue
+        print(
+            f"{knob}: the cheapest setting within one combined standard error of the finest in "
+            f"every stick-slip statistic is {found['value']:g} ({found['cost_ratio']:.2f}x)"
+        )
     print(
         f"\nwrote {args.out / 'md_tradeoff.csv'} ({len(rows)} rows), {json_path.name} and "
         f"{len(names)} Pareto plots in {record['provenance']['wall_s']:.0f} s"

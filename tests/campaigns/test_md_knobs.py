@@ -41,3 +41,12 @@ def test_a_knob_the_table_lacks_gives_nothing_and_the_question_its_knobs():
     assert cheapest_indistinguishable(ROWS, "kn", ["period"]) == {}
     knobs, why = choose_knobs(ROWS, "onset_stress_ratio")
     assert knobs == {"dt_factor": 35.0} and "0.70x its cost" in why
+
+
+def test_rows_without_an_error_bar_are_admitted_only_when_equal():
+    rows = [
+        row("kn", 2e5, "period", 20.0, 0.0, 1.0),
+        row("kn", 5e4, "period", 20.0, 0.0, 0.5),
+        row("kn", 1e4, "period", 18.0, 0.0, 0.3),
+    ]
+    assert cheapest_indistinguishable(rows, "kn", ["period"])["value"] == 5e4
