@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -33,7 +32,9 @@ from stickslip.campaigns.md_tradeoff import (
     convergence_text,
     key_rows,
     md_tradeoff,
+    replica_settings,
 )
+from stickslip.campaigns.tradeoff import Resolution
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import git_commit
 from stickslip.core.tradetable import parse_settings, read_table, settings_text, write_table
@@ -64,12 +65,10 @@ def joint_differences(rows: list[dict], knob: str, observables: list[str]) -> di
     return out
 
 
-def slips_of(record: dict, settings_column: str, knob: str) -> int:
-    """The slips of a setting's stick-slip runs (its replicas: seeds from its own)."""
-    settings = parse_settings(settings_column)
-    replicas = 1 if knob == "seed" else record["replicas"]
-    first = int(settings["seed"])
-    texts = {settings_text({**settings, "seed": first + k}) for k in range(replicas)}
+def slips_of(record: dict, res: Resolution) -> int:
+    """The slips of a setting's stick-slip runs (its replicas, :func:`replica_settings`)."""
+    study = Study(replicas=record["replicas"])
+    texts = {settings_text(s) for s in replica_settings(study, res)}
     runs = record["runs"]
     return sum(e["slips"] for e in runs if e["scene"] == "stick-slip" and e["settings"] in texts)
 
@@ -77,7 +76,7 @@ def slips_of(record: dict, settings_column: str, knob: str) -> int:
 def markdown_table(rows: list[dict], record: dict) -> str:
     """The study as docs/md.md's Markdown table: per setting its slips, its costs and, per
     observable, value +- sem for each reference (and the seeds), else the error against the
-    reference and z, the difference in combined standard errors."""
+    reference and z (:func:`~stickslip.campaigns.md_answers.knob_differences`)."""
     cells: dict[tuple, dict] = {}
     for r in rows:
         cells.setdefault((r["knob"], r["knob_value"]), {})[r["observable"]] = r
@@ -88,22 +87,19 @@ def markdown_table(rows: list[dict], record: dict) -> str:
     for knob, value in order:
         mine = cells[(knob, value)]
         first = next(iter(mine.values()))
+        res = Resolution("md", knob, value, parse_settings(first["settings"]))
         costs = [mine[o]["cost"] for o in ("period", "sliding_stress_ratio") if o in mine]
-        line = [f"{knob} {value:g}", str(slips_of(record, first["settings"], knob))]
+        line = [f"{knob} {value:g}", str(slips_of(record, res))]
         line.append(" / ".join(f"{c:.2f}" for c in costs))
         for observable in OBSERVABLES:
             r = mine.get(observable)
+            entry = knob_differences(rows, knob, [observable]).get(value) if r else None
             if r is None:
                 line.append("-")
-                continue
-            finest = max(
-                (c[observable] for (k, _), c in cells.items() if k == knob and observable in c),
-                key=lambda c: c["knob_value"],
-            )
-            if knob == "seed" or r is finest:
+            elif knob == "seed" or value == entry["finest"]:
                 line.append(f"{r['value']:.3g} +- {r['sem']:.2g}")
             else:
-                z = abs(r["value"] - finest["value"]) / math.hypot(r["sem"], finest["sem"])
+                z = entry["z"][observable]
                 line.append(f"{100 * r['rel_error']:.0f} % (z {z:.1f})")
         lines.append("| " + " | ".join(line) + " |")
     return "\n".join(lines)
