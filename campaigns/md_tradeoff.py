@@ -64,6 +64,7 @@ import numpy as np
 from stickslip.analysis.agreement import window_statistics
 from stickslip.analysis.ensemble import pooled_statistics
 from stickslip.analysis.slips import slip_statistics
+from stickslip.campaigns.md_answers import knob_differences
 from stickslip.campaigns.tradeoff import SLIDING_OBSERVABLE, STICK_SLIP_OBSERVABLES, Resolution
 from stickslip.core.runformat import Run, read_run
 from stickslip.core.tradetable import COLUMNS, settings_text
@@ -494,8 +495,8 @@ def md_tradeoff(
 def key_rows(rows: list[dict]) -> str:
     """The table as text: per scene and observable, each series' value +- sem, its error
     (with the sem relative to the reference next to it), the difference from the reference
-    in combined standard errors, z = |value - reference| / (sem^2 + sem_ref^2)^(1/2) (not
-    for the seeds, whose reference is their mean), and the cost."""
+    in combined standard errors (:func:`~stickslip.campaigns.md_answers.knob_differences`;
+    not for the seeds, whose reference is their mean), and the cost."""
     lines = []
     for scene, observable in dict.fromkeys((r["scene"], r["observable"]) for r in rows):
         mine = [r for r in rows if r["scene"] == scene and r["observable"] == observable]
@@ -506,11 +507,9 @@ def key_rows(rows: list[dict]) -> str:
                 f"  {r['knob']:<9} {r['knob_value']:<8g} {r['value']:9.4g} +- {r['sem']:<9.3g}"
                 f" error {100 * r['rel_error']:5.1f} % (sem {100 * rel_sem:4.1f} %)"
             )
-            if r["knob"] != "seed":
-                series = [s for s in mine if s["knob"] == r["knob"]]
-                finest = max(series, key=lambda s: s["knob_value"])
-                z = abs(r["value"] - r["reference"]) / math.hypot(r["sem"], finest["sem"])
-                text += f" z {z:3.1f}" if r is not finest else "      "
+            entry = knob_differences(mine, r["knob"], [observable])[r["knob_value"]]
+            if r["knob"] != "seed" and r["knob_value"] != entry["finest"]:
+                text += f" z {entry['z'][observable]:3.1f}"
             else:
                 text += "      "
             lines.append(text + f"  cost {r['cost']:.3f} s per time unit")
