@@ -500,6 +500,8 @@ def key_rows(rows: list[dict]) -> str:
     lines = []
     for scene, observable in dict.fromkeys((r["scene"], r["observable"]) for r in rows):
         mine = [r for r in rows if r["scene"] == scene and r["observable"] == observable]
+        knobs = dict.fromkeys(r["knob"] for r in mine)
+        differences = {k: knob_differences(mine, k, [observable]) for k in knobs}
         lines.append(f"\n{observable} ({scene}):")
         for r in mine:
             rel_sem = r["sem"] / abs(r["reference"]) if r["reference"] else math.nan
@@ -507,7 +509,7 @@ def key_rows(rows: list[dict]) -> str:
                 f"  {r['knob']:<9} {r['knob_value']:<8g} {r['value']:9.4g} +- {r['sem']:<9.3g}"
                 f" error {100 * r['rel_error']:5.1f} % (sem {100 * rel_sem:4.1f} %)"
             )
-            entry = knob_differences(mine, r["knob"], [observable])[r["knob_value"]]
+            entry = differences[r["knob"]][r["knob_value"]]
             if r["knob"] != "seed" and r["knob_value"] != entry["finest"]:
                 text += f" z {entry['z'][observable]:3.1f}"
             else:

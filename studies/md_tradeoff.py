@@ -83,6 +83,11 @@ def markdown_table(rows: list[dict], record: dict) -> str:
     heads = ["setting", "slips", "cost stick-slip / sliding [s per time unit]"]
     lines = ["| " + " | ".join(heads + list(OBSERVABLES.values())) + " |"]
     lines.append("|---" * (len(heads) + len(OBSERVABLES)) + "|")
+    differences = {  # (knob, observable): knob_differences, each series computed once
+        (k, o): knob_differences(rows, k, [o])
+        for k in dict.fromkeys(k for k, _ in cells)
+        for o in OBSERVABLES
+    }
     order = sorted(cells, key=lambda kv: (KNOBS.index(kv[0]), (kv[0] != "seed") * -kv[1], kv[1]))
     for knob, value in order:
         mine = cells[(knob, value)]
@@ -93,7 +98,7 @@ def markdown_table(rows: list[dict], record: dict) -> str:
         line.append(" / ".join(f"{c:.2f}" for c in costs))
         for observable in OBSERVABLES:
             r = mine.get(observable)
-            entry = knob_differences(rows, knob, [observable]).get(value) if r else None
+            entry = differences[(knob, observable)].get(value)
             if r is None:
                 line.append("-")
             elif knob == "seed" or value == entry["finest"]:
