@@ -88,6 +88,10 @@ CLEARLY_BETTER_AIC = 10.0
 this (Burnham and Anderson: the other then has essentially no support)."""
 FINE_PER_BIN = 40
 """Points per bin of the fine grid on which the constitutive fit integrates Eq. 3."""
+MAX_DIFFUSION_CHI2 = 10.0
+"""A fit of D (:func:`fit_diffusion`) measures D only where the stationary profile at the
+measured stress follows the data: reduced chi^2 at most this (the data's errors leave out the
+bins' correlation, so well-fitted MD profiles reach 3-5, not 1)."""
 
 
 # ------------------------------------------------------------------ common results
@@ -766,7 +770,8 @@ class DiffusionFit:
     Attributes
     ----------
     fit : FitResult
-        D (units d_p^2) and V, the plate speed of Eqs. 2–4 that places the front.
+        D (units d_p^2) and V, the plate speed of Eqs. 2–4 that places the front; its
+        residuals are the bins' (those ``used``) and, last, the measured stress's.
     sigma, sigma_se : float
         |sigma| of the fitted profile and its standard error (a check on the measured one).
         Units: m_p g/d_p.
@@ -801,6 +806,7 @@ def fit_diffusion(
     delta_star: float,
     A: float,
     *,
+    sigma_sem: float,
     V0: float,
     mu_f: float = 12.0,
     q: float = 2.5,
@@ -818,14 +824,18 @@ def fit_diffusion(
     (:func:`bin_means`) and matched to the bin means by weighted least squares in ln D
     (over the bins with rho_sem > 0).
     The front's depth is about |sigma|/delta_M - m (delta_M the stress ratio at which the
-    phases balance), so a 1 % error of |sigma|, or of the fitted delta_* and A, moves it by
-    some 0.2 d_p: |sigma| is therefore fitted beside D, the front's depth set by the data and
-    D by its width and shape. At fixed stress that profile is ill-conditioned (|sigma| hardly
-    changes as the front deepens) and can be an unstable state, so the profiles are traced
-    by the plate speed V instead, as steady sliding at controlled V,
-    :func:`stickslip.continuum.sliding.steady_sliding` with Eq. 4 (given mu_f and q: they
-    only label the profiles by V; with calibrated values the fitted V is the run's V0), and
-    the fit is in (ln D, ln V); |sigma| follows, with its error by the delta method.
+    phases balance), so the measured |sigma| fixes it, given rho_*, delta_*, A: D is set by
+    the front's width and shape. The measured |sigma| is therefore held, as one more datum
+    with its standard error, not left free: left free, the fit moves the front to the data
+    by moving |sigma| (by 2.4-4.8x on the committed MD runs), and then D measures the
+    misfit of the fluid-branch constants, not the front's width. At fixed stress the
+    profile is ill-conditioned (|sigma| hardly changes as the front deepens) and can be an
+    unstable state, so the profiles are traced by the plate speed V instead, as steady
+    sliding at controlled V, :func:`stickslip.continuum.sliding.steady_sliding` with Eq. 4
+    (given mu_f and q: they only label the profiles by V), and the fit is in (ln D, ln V);
+    |sigma| follows, with its error by the delta method. Where the stationary profile at the
+    measured stress cannot follow the data (a reduced chi^2 far above 1), D is not measured
+    by this run: :data:`MAX_DIFFUSION_CHI2` is the campaign's line.
 
     Parameters
     ----------
@@ -834,7 +844,9 @@ def fit_diffusion(
     rho, rho_sem : array_like
         Mean order parameter per bin and its standard error.
     sigma : float
-        Measured |sigma| on the plate (for comparison with the fitted one). Units: m_p g/d_p.
+        Measured |sigma| on the plate. Units: m_p g/d_p.
+    sigma_sem : float
+        Its standard error (the weight of the stress as a datum). Units: m_p g/d_p.
     m : float
         Normal load at the plate, p(y) = m - y. Units: m_p g/d_p.
     rho_star, delta_star, A : float
@@ -869,6 +881,7 @@ def fit_diffusion(
         non_negative("smallest rho_sem", float(rho_sem.min())),
         in_range("bins with rho_sem > 0", int((rho_sem > 0).sum()), 4, math.inf),
         positive("sigma", abs(sigma)),
+        positive("sigma_sem", sigma_sem),
         positive("V0", V0),
         positive("D0", D0),
     ]
@@ -893,7 +906,8 @@ def fit_diffusion(
 
     def residual(x):
         s = state(x)
-        return (rho - bin_means(s.y, s.rho, y, width))[used], rho_sem[used]
+        raw = np.append((rho - bin_means(s.y, s.rho, y, width))[used], abs(sigma) + s.sigma)
+        return raw, np.append(rho_sem[used], sigma_sem)
 
     fit = _weighted_fit(
         residual,

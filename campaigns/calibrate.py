@@ -458,10 +458,12 @@ def _write_edge_variant(
     except ParameterError as err:
         say(f"no edge-matched variant: {_reason(err)}")
         return None
+    held = [c.name for c in out.constants if c.name in ("D", "eps")]
     note = (
         f"A from the solid's measured failure between delta = {edge[0]:g} and {edge[1]:g} "
         f"(delta_c at its midpoint), not from the fluid branch (least squares: A = "
-        f"{v['A']:.4g}); D and eps were fitted with the least-squares A"
+        f"{v['A']:.4g})"
+        + (f"; {' and '.join(held)} fitted with the least-squares A" if held else "")
     )
     constants = [
         replace(c, value=A, standard_error=A_se, fit="failure_edge", note=note)
@@ -551,6 +553,7 @@ def _fit_D(profiles, depths, sources, fluid, law, figs, out: Calibration) -> Non
                 prof.sigma,
                 prof.m,
                 **constants,
+                sigma_sem=prof.sigma_sem,
                 V0=prof.V0,
                 mu_f=law.fit.values["mu_f"],
                 q=law.fit.values["q"],
@@ -562,11 +565,18 @@ def _fit_D(profiles, depths, sources, fluid, law, figs, out: Calibration) -> Non
         if not _usable(result.fit, "D"):
             problems.append(f"{name}: D = {result.fit.values['D']:.4g} without a finite error")
             continue
-        estimates.append(result.fit)
-        used.append(sources[name])
         out.figures += figures.diffusion_figure(
             prof.y, prof.rho, prof.rho_sem, result, figs / f"diffusion_{name}"
         )
+        if result.fit.reduced_chi2 > fits.MAX_DIFFUSION_CHI2:
+            problems.append(
+                f"{name}: at the measured |sigma| = {prof.sigma:.3g} Eq. 2's stationary profile "
+                f"misses the data (reduced chi2 {result.fit.reduced_chi2:.3g} > "
+                f"{fits.MAX_DIFFUSION_CHI2:g})"
+            )
+            continue
+        estimates.append(result.fit)
+        used.append(sources[name])
     if not estimates:
         out.missing["D"] = "; ".join(problems) or "no sliding runs"
         return

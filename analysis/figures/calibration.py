@@ -36,10 +36,12 @@ def _panels():
 
 
 def _save(fig, path: str | Path) -> list[Path]:
-    """Write the figure as PNG and PDF beside each other; close it."""
-    stem = Path(path).with_suffix("")
+    """Write the figure as PNG and PDF beside each other; close it. A ``.png`` or ``.pdf``
+    ending of ``path`` is dropped; any other dot stays in the name (``sliding-m10-V0.1``)."""
+    path = Path(path)
+    stem = path.with_suffix("") if path.suffix in (".png", ".pdf") else path
     stem.parent.mkdir(parents=True, exist_ok=True)
-    out = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
+    out = [stem.parent / f"{stem.name}{ending}" for ending in (".png", ".pdf")]
     fig.tight_layout()
     for p in out:
         fig.savefig(p, dpi=150)
@@ -144,11 +146,12 @@ def diffusion_figure(
     top.set_title(
         _fit_label(result.fit)
         + rf"; $|\sigma|$ = {result.sigma:.4g} ± {result.sigma_se:.2g}"
-        + f" (measured {result.sigma_measured:.4g})",
+        + f" (measured {result.sigma_measured:.4g}, held: residual "
+        + f"{result.fit.normalized_residuals[-1]:.2g} s.e.)",
         fontsize="x-small",
     )
     top.legend(fontsize="small")
-    bottom.plot(y[result.used], result.fit.normalized_residuals, "o", ms=4)
+    bottom.plot(y[result.used], result.fit.normalized_residuals[:-1], "o", ms=4)
     bottom.set_xlabel(r"$y$ [$d_p$]")
     return _save(fig, path)
 

@@ -206,8 +206,9 @@ def noisy_depth_profile(state, seed, noise=0.01):
 
 def fit_d(state, m, V0, seed):
     y, rho, sem = noisy_depth_profile(state, seed)
+    sigma = -state.sigma  # measured to 0.3 %, the MD's block errors
     return cal.fit_diffusion(
-        y, rho, sem, -state.sigma, m, 0.6, 0.25, 25.0, V0=1.5 * V0, mu_f=10.0, q=2.5
+        y, rho, sem, sigma, m, 0.6, 0.25, 25.0, sigma_sem=3e-3 * sigma, V0=1.5 * V0, mu_f=10.0
     )
 
 
@@ -394,7 +395,16 @@ def test_fits_refuse_unusable_input():
     assert "samples = 3" in lines[0] and "rho_star = 0.45" in lines[1]
     with pytest.raises(ParameterError) as err:
         cal.fit_diffusion(
-            [0, -1, -3, -4], [0.5] * 4, [0.01] * 4, 6.0, 20.0, 0.6, 0.25, 25.0, V0=0.2
+            [0, -1, -3, -4],
+            [0.5] * 4,
+            [0.01] * 4,
+            6.0,
+            20.0,
+            0.6,
+            0.25,
+            25.0,
+            sigma_sem=0.1,
+            V0=0.2,
         )
     assert "one height" in one_line_each(err, 1)[0]
     with pytest.raises(ParameterError) as err:
@@ -430,7 +440,9 @@ def test_one_figure_per_fit_and_the_calibration_file(tmp_path, sliding_states, u
     law = cal.fit_constitutive_law(profiles)
     m, V0, state = sliding_states[0]
     y, rho_y, sem_y = noisy_depth_profile(state, 5)
-    diffusion = cal.fit_diffusion(y, rho_y, sem_y, -state.sigma, m, 0.6, 0.25, 25.0, V0=V0)
+    diffusion = cal.fit_diffusion(
+        y, rho_y, sem_y, -state.sigma, m, 0.6, 0.25, 25.0, sigma_sem=0.02, V0=V0
+    )
     data = cal.relaxation_after_step(uniform_run, 1)
     relax = cal.fit_relaxation(data.t, data.rho, data.rho_sem, 0.6, t_step=data.t_step)
     written = [

@@ -17,7 +17,7 @@ from stickslip.campaigns import calibrate
 from stickslip.cli.calibrate import add_subcommands
 from stickslip.continuum.order_parameter import bistability_edge
 from stickslip.continuum.parameters import ContinuumParameters
-from stickslip.core.calibration_file import read_calibration, read_constants
+from stickslip.core.calibration_file import CONSTANT_NAMES, read_calibration, read_constants
 from stickslip.core.runformat import Profiles, Run, Series, read_run, write_run
 from stickslip.core.validation import ParameterError
 from stickslip.orchestrate.calibration import SlidingScene, StressCell
@@ -175,6 +175,9 @@ def test_a_run_on_a_dask_cluster_writes_its_file_and_says_so(small, small_cache,
 
 
 COMMITTED = Path(__file__).resolve().parents[2] / "data" / "calibration"
+REFIT_TOLERANCE = 0.1
+"""A refit from the committed runs agrees with the committed file to this many of each
+constant's standard errors."""
 
 
 @pytest.mark.skipif(not COMMITTED.exists(), reason="the committed calibration is not here")
@@ -184,14 +187,20 @@ def test_the_committed_calibration_refits_from_its_runs_in_a_relative_folder(tmp
     paths = {run.name: calibrate.run_path(Path("cal"), run) for run in calibrate.default_runs()}
     assert all(path.exists() for path in paths.values())
     result = calibrate.fit_campaign(paths, "cal", say=lambda text: None)
-    refit = read_constants(tmp_path / "cal" / "calibration.toml")
-    assert refit == pytest.approx(read_constants(COMMITTED / "calibration.toml"), rel=1e-9)
-    assert not result.missing
+    refit = read_calibration(tmp_path / "cal" / "calibration.toml").constants
+    committed = read_calibration(COMMITTED / "calibration.toml").constants
+    # the same constants, each within a tenth of its standard error: rounding (another BLAS)
+    # may move a fit, but not by a part of its uncertainty that matters
+    assert set(refit) == set(committed)
+    for name, c in committed.items():
+        assert abs(refit[name].value - c.value) <= REFIT_TOLERANCE * c.standard_error, name
+    assert set(result.missing) == set(CONSTANT_NAMES) - set(committed)
     sources = read_calibration(tmp_path / "cal" / "calibration.toml").constants["q"].runs
     assert all(source.startswith("runs/") for source in sources)  # relative to the folder
     edges = read_constants(result.edge_file)  # the same but A, now failing where the MD did
+    refit_values = read_constants(tmp_path / "cal" / "calibration.toml")
     assert {k: v for k, v in edges.items() if k != "A"} == {
-        k: v for k, v in refit.items() if k != "A"
+        k: v for k, v in refit_values.items() if k != "A"
     }
     low, high = (0.38, 0.40)  # the MD solid's failure in data/calibration/runs
     assert bistability_edge(ContinuumParameters(**edges)) == pytest.approx(0.5 * (low + high))
