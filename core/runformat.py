@@ -1,6 +1,6 @@
 """The one HDF5 run format that every model writes and every analysis reads.
 
-Layout of a run file (schema version 2; all quantities per unit plate length, in the
+Layout of a run file (schema version 3; all quantities per unit plate length, in the
 paper's units: lengths d_p, times sqrt(d_p/g), velocities sqrt(g d_p), stresses and forces
 m_p g/d_p):
 
@@ -21,7 +21,10 @@ m_p g/d_p):
     has ``units`` and ``description`` attributes.
 ``/profiles`` (optional)
     ``y`` (depth, 0 at the plate, negative below), ``t`` (snapshot times), ``rho`` and
-    ``v`` of shape (len(t), len(y)).
+    ``v`` of shape (len(t), len(y)); optional (MD, version 3) ``mobilisation`` of shape
+    (len(t), len(y), classes), the contacts counted in each class of |F_t|/(mu |F_n|), the
+    class edges in its attribute ``edges`` (:mod:`stickslip.core.mobilisation`: rho at any
+    sliding tolerance).
 ``/final_state`` (optional)
     the model's state at the end of the run, from which another run can continue (a V0
     sweep): for the PDE ``rho``, ``Delta``, ``V``; for the reduced model ``Delta``, ``V``,
@@ -34,10 +37,12 @@ was). A write that fails (a full disk, for one) removes its temporary and raises
 :class:`RunWriteError`; only a writer killed outright leaves its temporary behind, which
 :func:`remove_temporaries` clears.
 
-Version 2 makes ``series/t`` and ``profiles/t``, ``profiles/y`` HDF5 dimension scales,
-attached to the other datasets of their group, so netCDF readers label the axes:
+Version 3 adds the optional ``profiles/mobilisation``; version 2 makes ``series/t`` and
+``profiles/t``, ``profiles/y`` HDF5 dimension scales, attached to the other datasets of their
+group, so netCDF readers label the axes:
 ``xarray.open_dataset(RUN, group="profiles", engine="h5netcdf")`` gives ``rho(t, y)`` with
-its coordinates. Version 1 files (the same layout without the scales) are read as well.
+its coordinates. Version 1 and 2 files (the same layout without the scales, without the
+mobilisation counts) are read as well.
 
 Strings are stored as fixed-length UTF-8 (they read back as str, in h5py and in xarray),
 and the metadata and the data carry checksums
@@ -60,9 +65,12 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from stickslip.core import mobilisation
+from stickslip.core.validation import ParameterError
+
 FORMAT_NAME = "stickslip-run"
-SCHEMA_VERSION = 2
-READABLE_VERSIONS = (1, 2)  # version 1: the same layout without dimension scales
+SCHEMA_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)  # 1: without dimension scales; 2: without mobilisation counts
 # HDF5 >= 1.10 layout: superblock, object headers and chunk indexes carry checksums
 LIBVER = ("v110", "latest")
 COMPACT_BYTES = 4096  # datasets up to this size are stored in their object header
@@ -99,6 +107,10 @@ PROFILE_FIELDS = {
     "rho": ("1", "order parameter rho(t, y)"),
     "v": ("sqrt(g d_p)", "horizontal velocity v(t, y)"),
 }
+MOBILISATION_FIELD = (
+    "1",
+    "contacts per class of mobilisation |F_t|/(mu |F_n|) (t, y, class); class edges in 'edges'",
+)
 
 
 class RunFileError(ValueError):
@@ -147,12 +159,37 @@ class Series:
 
 @dataclass
 class Profiles:
-    """Depth profiles: rho and v have shape (len(t), len(y))."""
+    """Depth profiles: rho and v have shape (len(t), len(y)); ``mobilisation`` (MD runs,
+    optional) the contact counts per class of :data:`stickslip.core.mobilisation.EDGES`,
+    shape (len(t), len(y), classes)."""
 
     y: np.ndarray
     t: np.ndarray
     rho: np.ndarray
     v: np.ndarray
+    mobilisation: np.ndarray | None = None
+
+    def rho_at(self, tolerance: float) -> np.ndarray:
+        """rho(t, y) at a sliding tolerance (:func:`stickslip.core.mobilisation.
+        rho_at_tolerance`); the stored rho at the MD's own 1e-9.
+
+        Raises
+        ------
+        ParameterError
+            Another tolerance asked of profiles without mobilisation counts, or a tolerance
+            outside [1e-9, 1].
+        """
+        if self.mobilisation is None:
+            if tolerance == mobilisation.TOLERANCES[0]:
+                return self.rho
+            raise ParameterError(
+                [
+                    f"sliding tolerance = {tolerance:g}: these profiles hold rho at "
+                    f"{mobilisation.TOLERANCES[0]:g} only (no mobilisation counts: a run file "
+                    "before schema version 3, or not an MD run)"
+                ]
+            )
+        return mobilisation.rho_at_tolerance(self.mobilisation, tolerance)
 
 
 @dataclass
@@ -330,6 +367,9 @@ def _file_image(run: Run) -> memoryview:
             prof = h5.create_group("profiles")
             for name, (units, text) in PROFILE_FIELDS.items():
                 _write_dataset(prof, name, getattr(run.profiles, name), units, text)
+            if run.profiles.mobilisation is not None:
+                _write_dataset(prof, "mobilisation", run.profiles.mobilisation, *MOBILISATION_FIELD)
+                prof["mobilisation"].attrs["edges"] = mobilisation.EDGES
             _attach_scales(prof, ("t", "y"))
         if run.final_state is not None:
             state = h5.create_group("final_state")
@@ -382,6 +422,14 @@ def read_run(path: str | os.PathLike) -> Run:
             if "profiles" in h5:
                 prof = h5["profiles"]
                 profiles = Profiles(**{n: prof[n][()] for n in PROFILE_FIELDS})
+                if "mobilisation" in prof:
+                    edges = prof["mobilisation"].attrs.get("edges")
+                    if edges is None or not np.array_equal(edges, mobilisation.EDGES):
+                        raise RunFileError(
+                            f"{path}: profiles/mobilisation has class edges other than this "
+                            "stickslip's (stickslip.core.mobilisation.EDGES)"
+                        )
+                    profiles.mobilisation = prof["mobilisation"][()]
             final_state = None
             if "final_state" in h5:
                 final_state = {n: h5["final_state"][n][()] for n in h5["final_state"]}

@@ -87,7 +87,7 @@ from stickslip.orchestrate.parameters import (
     WALL_DIAMETER,
     MDParameters,
 )
-from stickslip.orchestrate.profiles import ProfileAccumulator
+from stickslip.orchestrate.profiles import ProfileAccumulator, ProfileRecord
 from stickslip.orchestrate.shear import HISTORY_TOLERANCE
 from stickslip.orchestrate.snapshot import take_snapshot
 
@@ -414,9 +414,7 @@ class _Sampler:
         self.eng, self.md, self.bins = eng, md, bins
         self.acc = ProfileAccumulator(bins)
         self.rows: list[np.ndarray] = []
-        self.profile_t: list[float] = []
-        self.rho: list[np.ndarray] = []
-        self.v: list[np.ndarray] = []
+        self.record = ProfileRecord(bins)
         self.done = eng.step
         self.run_time = 0.0
         self.steps_run = 0
@@ -444,10 +442,7 @@ class _Sampler:
         t = self.done * md.time_step
         self.acc.add_snapshot(take_snapshot(self.eng, t), md.mu)
         if len(self.acc.times) == md.samples_per_profile:
-            rho, v = self.acc.profiles(self.acc.counts)
-            self.profile_t.append(float(np.mean(self.acc.times)))
-            self.rho.append(rho)
-            self.v.append(v)
+            self.record.close(self.acc.counts, self.acc.times)
             self.acc.reset()
 
     @property
@@ -471,13 +466,7 @@ class _Sampler:
         )
 
     def profiles(self) -> Profiles:
-        n = self.bins.n
-        return Profiles(
-            y=self.bins.centres,
-            t=np.asarray(self.profile_t, dtype=float),
-            rho=np.asarray(self.rho, dtype=np.float32).reshape(-1, n),
-            v=np.asarray(self.v, dtype=np.float32).reshape(-1, n),
-        )
+        return self.record.profiles()
 
     def timing(self) -> dict:
         return {

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stickslip.core.runformat import Profiles, Run, Series
+from stickslip.core.runformat import Run, Series
 from stickslip.orchestrate import mpi
 from stickslip.orchestrate.checkpoint import ATTRIBUTE as CHECKPOINT_ATTRIBUTE
 from stickslip.orchestrate.checkpoint import (
@@ -37,7 +37,7 @@ from stickslip.orchestrate.decks import SHEAR_DECK, TRAJECTORY_NAME, render_shea
 from stickslip.orchestrate.engine import Engine, LammpsError
 from stickslip.orchestrate.packing import Packing
 from stickslip.orchestrate.parameters import MDParameters
-from stickslip.orchestrate.profiles import DepthBins, ProfileAccumulator
+from stickslip.orchestrate.profiles import DepthBins, ProfileAccumulator, ProfileRecord
 from stickslip.orchestrate.snapshot import Snapshot, take_snapshot
 
 SERIES_COLUMNS = ("t", "x", "V", "sigma", "F", "Delta", "plate_height")
@@ -107,9 +107,7 @@ class _Recorder:
         self.bins = bins
         self.attrs = attrs
         self.rows: list[np.ndarray] = []
-        self.profile_t: list[float] = []
-        self.rho: list[np.ndarray] = []
-        self.v: list[np.ndarray] = []
+        self.profiles = ProfileRecord(bins)
 
     def continue_from(self, run: Run) -> None:
         """Start from the series and profiles of ``run`` (a run being continued)."""
@@ -117,10 +115,7 @@ class _Recorder:
         self.rows = [
             np.column_stack([s.t, s.x, s.V, s.sigma, s.F, s.Delta, s.extra["plate_height"]])
         ]
-        if run.profiles is not None:
-            self.profile_t = [float(t) for t in run.profiles.t]
-            self.rho = list(run.profiles.rho)
-            self.v = list(run.profiles.v)
+        self.profiles.continue_from(run.profiles)
 
     def add_rows(self, window: np.ndarray, expected: int) -> None:
         """Keep the rows of ``window`` that are newer than the last kept one.
@@ -149,18 +144,11 @@ class _Recorder:
             Delta=col["Delta"],
             extra={"plate_height": col["plate_height"]},
         )
-        n_y = self.bins.n
-        profiles = Profiles(
-            y=self.bins.centres,
-            t=np.asarray(self.profile_t, dtype=float),
-            rho=np.asarray(self.rho, dtype=np.float32).reshape(-1, n_y),
-            v=np.asarray(self.v, dtype=np.float32).reshape(-1, n_y),
-        )
         return Run(
             model="md",
             parameters=self.p.run_parameters(),
             series=series,
-            profiles=profiles,
+            profiles=self.profiles.profiles(),
             seed=self.p.seed,
             wall_time_s=wall_time,
             complete=complete,
@@ -282,8 +270,9 @@ def run_md(
             run_time, steps_run, wall_before = 0.0, 0, 0.0
         else:
             rec.continue_from(resume.run)
-            if root:
-                acc.counts[:] = np.asarray(resume.checkpoint.profile_counts)
+            if root:  # a checkpoint before the mobilisation counts holds the first 4 rows
+                saved = np.asarray(resume.checkpoint.profile_counts)
+                acc.counts[: len(saved)] = saved
             acc.times = list(resume.checkpoint.profile_times)
             run_time = float(resume.run.attrs.get("lammps_run_time_s", 0.0))
             steps_run = int(resume.run.attrs.get("steps_run", done))
@@ -304,10 +293,7 @@ def run_md(
             if on_snapshot is not None:
                 on_snapshot(snap)
             if len(acc.times) == p.samples_per_profile or done == p.n_steps:
-                rho, v = acc.profiles(mpi.allreduce_sum(acc.counts))
-                rec.profile_t.append(float(np.mean(acc.times)))
-                rec.rho.append(rho)
-                rec.v.append(v)
+                rec.profiles.close(mpi.allreduce_sum(acc.counts), acc.times)
                 acc.reset()
             if root and progress is not None:
                 progress(t, p.n_steps * p.time_step)

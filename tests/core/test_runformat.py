@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 
 from stickslip.analysis import RunFileError, load_run
-from stickslip.core import runformat
-from stickslip.core.runformat import Profiles, Run, Series, write_run
+from stickslip.core import mobilisation, runformat
+from stickslip.core.runformat import SCHEMA_VERSION, Profiles, Run, Series, write_run
+from stickslip.core.validation import ParameterError
 
 
 def _run():
@@ -80,7 +81,7 @@ def test_xarray_reads_the_axes_with_their_labels(tmp_path):
     assert series["V"].dims == ("t",) and series["phase"].dims == ("t",)
     np.testing.assert_array_equal(series["t"], run.series.t)
     top = xr.open_dataset(path, engine="h5netcdf")
-    assert top.attrs["model"] == "pde" and top.attrs["schema_version"] == 2
+    assert top.attrs["model"] == "pde" and top.attrs["schema_version"] == SCHEMA_VERSION
     assert isinstance(top.attrs["parameters_json"], str)  # UTF-8 strings, not bytes
 
 
@@ -102,6 +103,28 @@ def test_schema_version_1_files_are_still_read(tmp_path):
     np.testing.assert_array_equal(back.series.sigma, _run().series.sigma)
     np.testing.assert_array_equal(back.profiles.rho, _run().profiles.rho)
     with h5py.File(old, "a") as h5:
-        h5.attrs["schema_version"] = 3
-    with pytest.raises(RunFileError, match="schema version 3, this stickslip reads 1, 2"):
+        h5.attrs["schema_version"] = SCHEMA_VERSION + 1
+    with pytest.raises(RunFileError, match=f"schema version {SCHEMA_VERSION + 1}, this stickslip"):
         load_run(old)
+
+
+def test_mobilisation_counts_round_trip_and_give_rho_at_any_tolerance(tmp_path):
+    """Per bin: 6 contacts at the Coulomb limit, 2 just below it (m = 0.995), 2 well below."""
+    n_classes = mobilisation.EDGES.size - 1
+    counts = np.zeros((2, 3, n_classes), dtype=np.float32)
+    counts[..., -1] = 6
+    counts[..., int(np.searchsorted(mobilisation.EDGES, 0.995, side="right")) - 1] = 2
+    counts[..., 0] = 2
+    run = _run()
+    run.profiles.mobilisation = counts
+    back = load_run(write_run(tmp_path / "run.h5", run))
+    np.testing.assert_array_equal(back.profiles.mobilisation, counts)
+    np.testing.assert_allclose(back.profiles.rho_at(1e-9), 0.4)
+    np.testing.assert_allclose(back.profiles.rho_at(1e-2), 0.2)  # m = 0.995 slides at 1e-2
+    np.testing.assert_allclose(back.profiles.rho_at(2e-3), 0.4)
+    with pytest.raises(ParameterError, match="sliding tolerance = 2 is outside"):
+        back.profiles.rho_at(2.0)
+    plain = load_run(write_run(tmp_path / "plain.h5", _run())).profiles
+    assert plain.mobilisation is None and plain.rho_at(1e-9) is plain.rho
+    with pytest.raises(ParameterError, match="hold rho at 1e-09 only"):
+        plain.rho_at(1e-2)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from stickslip.cli import main
+from stickslip.core import mobilisation
 from stickslip.core.runformat import read_run
 from stickslip.orchestrate.engine import Engine, LammpsError
 from stickslip.orchestrate.launch import options_for
@@ -78,6 +79,12 @@ def test_cli_md_writes_a_run_file_that_analyze_reads(cache, packing, tmp_path, c
     assert prof.rho.shape == (len(prof.t), len(prof.y)) and prof.v.shape == prof.rho.shape
     assert np.all((prof.rho >= 0) & (prof.rho <= 1))
     assert np.all(prof.y < 0) and np.all(np.diff(prof.y) < 0)
+    # the mobilisation counts give the stored rho again at the MD's own tolerance, and at a
+    # looser one fewer static contacts: those near the Coulomb limit count as sliding then
+    assert prof.mobilisation.shape == (*prof.rho.shape, mobilisation.EDGES.size - 1)
+    assert prof.rho_at(1e-9) == pytest.approx(prof.rho, abs=1e-6)
+    assert np.all(prof.rho_at(1e-2) <= prof.rho + 1e-6)
+    assert prof.mobilisation.sum() > 0 and prof.mobilisation[..., 1:-1].sum() > 0
     capsys.readouterr()
     assert main(["analyze", str(out), "--json"]) == 0
     assert '"model": "md"' in capsys.readouterr().out
@@ -128,6 +135,7 @@ def test_two_mpi_ranks_follow_the_serial_run(cache, packing, tmp_path):
     assert two.series.x == pytest.approx(serial.series.x, abs=1e-8)
     assert two.series.F == pytest.approx(serial.series.F, abs=1e-8)
     assert two.profiles.rho == pytest.approx(serial.profiles.rho, abs=1e-6)
+    assert two.profiles.rho_at(1e-2) == pytest.approx(serial.profiles.rho_at(1e-2), abs=1e-6)
 
 
 @pytest.mark.slow
