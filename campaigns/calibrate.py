@@ -81,6 +81,8 @@ from stickslip.orchestrate.engine import LammpsError
 from stickslip.orchestrate.packing import ensure_packing, packing_key
 from stickslip.orchestrate.parameters import MDParameters
 
+GATE = "gate"
+"""Name prefix of the sliding runs that no fit uses (:data:`GATE_PAIRS`)."""
 CALIBRATION_FILE = "calibration.toml"
 EDGE_CALIBRATION_FILE = "calibration-edges.toml"
 """The same constants with A from the measured failure of the solid (:func:`edge_matched_A`)
@@ -89,6 +91,15 @@ RECORD = "campaign.json"
 MASSES = (10.0, 20.0, 40.0)
 SPEEDS = (0.1, 0.3, 1.0)
 SLIDING_TIME = 40.0
+CELL_SEEDS = (1, 2, 3)
+"""The stress cell's packings: the edges' and the fluid branch's errors come from their
+spread."""
+CELL_DWELLS = (15.0, 30.0)
+"""Each packing's cell is stepped twice, at these times per step [sqrt(d_p/g)]: a state
+that is still changing over a step shows as a difference between the two."""
+GATE_PAIRS = ((15.0, 0.2), (25.0, 0.15), (30.0, 0.5))
+"""(m, V0) of the sliding runs no fit uses: the calibrated continuum's steady sliding is held
+against them (the gate), beside the nine the fits use."""
 QUICK_GRAINS, QUICK_BOX = 200, 20.0
 QUICK_DELTAS = (0.1, 0.34, 0.38, 0.42, 0.38, 0.34, 0.3, 0.1)
 QUICK_STEP_TIME, QUICK_SLIDING_TIME, QUICK_INTERVAL = 2.0, 4.0, 0.08
@@ -148,11 +159,23 @@ def default_runs(settings: dict | None = None, quick: bool = False) -> list[Cali
         cell = replace(cell, md=replace(cell.md, **given))
         md = replace(sliding.md, **given)
         speeds, masses, duration = SPEEDS, MASSES, SLIDING_TIME
-    runs = [CalibrationRun("uniform", cell)]
-    for m in masses:
-        for V0 in speeds:
-            scene = SlidingScene(md=replace(md, m=m), V0=V0, t_end=duration)
-            runs.append(CalibrationRun(f"sliding-m{m:g}-V{V0:g}", scene))
+    if quick:
+        runs = [CalibrationRun(f"uniform-seed{cell.md.seed}", cell)]
+    else:
+        seeds = (given["seed"],) if "seed" in given else CELL_SEEDS
+        runs = [
+            CalibrationRun(
+                f"uniform-seed{seed}-T{dwell:g}",
+                replace(cell, md=replace(cell.md, seed=seed), step_time=dwell),
+            )
+            for seed in seeds
+            for dwell in CELL_DWELLS
+        ]
+    pairs = [(m, V0) for m in masses for V0 in speeds]
+    for m, V0 in pairs + ([] if quick else list(GATE_PAIRS)):
+        scene = SlidingScene(md=replace(md, m=m), V0=V0, t_end=duration)
+        kind = "sliding" if (m, V0) in pairs else GATE
+        runs.append(CalibrationRun(f"{kind}-m{m:g}-V{V0:g}", scene))
     return runs
 
 
@@ -242,10 +265,22 @@ def run_campaign(
     check_backend(jobs, scheduler, workers)
     folder = Path(folder).resolve()
     (folder / "runs").mkdir(parents=True, exist_ok=True)
-    record = {r.name: json.loads(scene_to_json(r.scene)) for r in runs}
+    recorded = _recorded(folder)
+    paths = {}
+    for r in runs:  # a recorded file of the same scene needs no key (no LAMMPS) to be found
+        scene, file = recorded.get(r.name, (None, None))
+        same = scene == json.loads(scene_to_json(r.scene)) and _complete(folder / file)
+        paths[r.name] = folder / file if same else run_path(folder, r)
+    record = {
+        r.name: {
+            "scene": json.loads(scene_to_json(r.scene)),
+            "file": paths[r.name].relative_to(folder).as_posix(),
+        }
+        for r in runs
+    }
     write_text_atomic(folder / RECORD, json.dumps(record, indent=1, sort_keys=True))
     cache = str(Path(cache).resolve()) if cache else None
-    result = CampaignResult({r.name: run_path(folder, r) for r in runs})
+    result = CampaignResult(paths)
     todo = [r for r in runs if not _complete(result.paths[r.name])]
     result.reused = [r.name for r in runs if r not in todo]
     for name in result.reused:
@@ -280,6 +315,23 @@ def run_campaign(
             say(f"{done}/{len(todo)} {name}: {state} ({time.perf_counter() - start:.0f} s in all)")
     remove_temporaries(folder / "runs")  # left by writers killed mid-write; none runs now
     return result
+
+
+def _recorded(folder: Path) -> dict[str, tuple[dict, str]]:
+    """The campaign record of ``folder``: run name -> (its scene as JSON data, its file
+    relative to the folder); empty where there is none."""
+    try:
+        record = json.loads((folder / RECORD).read_text())
+        return {name: (entry["scene"], entry["file"]) for name, entry in record.items()}
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+
+
+def recorded_runs(folder: str | os.PathLike) -> dict[str, Path]:
+    """The run files a campaign in ``folder`` recorded, by run name (what
+    :func:`fit_campaign` takes; reading the record needs no LAMMPS)."""
+    folder = Path(folder)
+    return {name: folder / file for name, (_, file) in _recorded(folder).items()}
 
 
 # ------------------------------------------------------------------ fitting
