@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -117,6 +117,12 @@ class FitResult:
         data - model at each point used (data units).
     normalized_residuals : ndarray
         ``residuals`` over their standard errors.
+    on_bound : dict
+        Parameters that ended on a bound of the fit: name -> "lower" or "upper". Their
+        ``standard_errors`` mean nothing (the minimum is not interior): see ``interval_95``.
+    interval_95 : dict
+        For each parameter on a bound, its one-sided 95 % interval (bound and limit, in
+        ascending order) from the profile of chi^2 (:func:`_one_sided_limit`).
     """
 
     names: tuple[str, ...]
@@ -128,6 +134,8 @@ class FitResult:
     dof: int
     residuals: np.ndarray
     normalized_residuals: np.ndarray
+    on_bound: dict[str, str] = field(default_factory=dict)
+    interval_95: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     @property
     def aic(self) -> float:
@@ -170,6 +178,15 @@ def _weighted_fit(
             scale[i] = values[i]
     cov = cov * np.outer(scale, scale)
     se = np.sqrt(np.diag(cov))
+    on_bound, interval = {}, {}
+    for i in np.flatnonzero(sol.active_mask):
+        side = "lower" if sol.active_mask[i] < 0 else "upper"
+        limit = _one_sided_limit(weighted, sol.x, i, bounds, chi2, max(1.0, reduced), diff_step)
+        ends = sorted((float(sol.x[i]), limit))
+        if names[i] in log_names:
+            ends = [math.exp(e) for e in ends]
+        on_bound[names[i]] = side
+        interval[names[i]] = (ends[0], ends[1])
     return FitResult(
         names=tuple(names),
         values={nm: float(v) for nm, v in zip(names, values, strict=True)},
@@ -180,7 +197,64 @@ def _weighted_fit(
         dof=dof,
         residuals=raw,
         normalized_residuals=raw / err,
+        on_bound=on_bound,
+        interval_95=interval,
     )
+
+
+ONE_SIDED_95 = 2.706
+"""Rise of chi^2 (one parameter) at a one-sided 95 % limit: the 90 % two-sided quantile."""
+
+
+def _one_sided_limit(weighted, x, i, bounds, chi2_min, scale, diff_step) -> float:
+    """Where chi^2, minimised over the other parameters with parameter ``i`` held, rises by
+    :data:`ONE_SIDED_95` times ``scale`` (the reduced chi^2 where above 1, as the covariance
+    rule) from the fit's minimum at the bound: the one-sided 95 % limit of a parameter that
+    ended on its bound. Searched away from the bound in growing steps, then bisected; the
+    far bound itself where chi^2 never rises so far (the data do not bound it)."""
+    lower, upper = (np.asarray(b, dtype=float) for b in bounds)
+    at_lower = abs(x[i] - lower[i]) <= abs(x[i] - upper[i])
+    far = upper[i] if at_lower else lower[i]
+    others = np.array([j for j in range(x.size) if j != i])
+    target = chi2_min + ONE_SIDED_95 * scale
+    guess = {"x": x[others]}
+
+    def chi2_at(value: float) -> float:
+        if others.size == 0:
+            return float(np.sum(weighted(np.array([value])) ** 2))
+
+        def held(y):
+            full = x.copy()
+            full[others], full[i] = y, value
+            return weighted(full)
+
+        start = np.clip(guess["x"], lower[others] + 1e-12, upper[others] - 1e-12)
+        sol = least_squares(
+            held, start, bounds=(lower[others], upper[others]), x_scale="jac", diff_step=diff_step
+        )
+        guess["x"] = sol.x
+        return float(np.sum(sol.fun**2))
+
+    step = 1e-3 * max(abs(x[i]), 1e-3)
+    inside, outside = float(x[i]), None
+    for _ in range(60):
+        trial = x[i] + (step if at_lower else -step)
+        if not math.isfinite(far) or (trial < far if at_lower else trial > far):
+            if chi2_at(trial) >= target:
+                outside = trial
+                break
+            inside, step = trial, 2.0 * step
+        else:
+            return float(far)
+    if outside is None:
+        return float(far) if math.isfinite(far) else inside
+    for _ in range(40):
+        middle = 0.5 * (inside + outside)
+        if chi2_at(middle) >= target:
+            outside = middle
+        else:
+            inside = middle
+    return 0.5 * (inside + outside)
 
 
 def calibrated_constants(
@@ -356,7 +430,13 @@ def _fluid_points(delta, rho, rho_sem, solid_rho: float, minimum: int):
 
 
 def fit_fluid_branch(
-    delta: np.ndarray, rho: np.ndarray, rho_sem: np.ndarray, solid_rho: float = SOLID_RHO
+    delta: np.ndarray,
+    rho: np.ndarray,
+    rho_sem: np.ndarray,
+    solid_rho: float = SOLID_RHO,
+    *,
+    failure: tuple[float, float] | None = None,
+    refreeze: tuple[float, float] | None = None,
 ) -> FluidBranchFit:
     r"""Fit rho_*, delta_*, A of Eq. 2 to steady states at uniform stress ratio.
 
@@ -383,6 +463,12 @@ def fit_fluid_branch(
         Steady mean order parameter of each step and its standard error.
     solid_rho : float
         Threshold between the solid branch and the fluid one.
+    failure, refreeze : (float, float), optional
+        Measured edges of bistability with their standard errors, as data of the fit (the
+        joint fit): the solid's failure is where the form's upper edge delta_c lies, the
+        fluid's freezing where its lower edge delta_* lies. Eq. 2 ties the fluid branch to
+        both (rho_1(delta_c) = 2 rho_* - 1), so fitting the branch alone and moving one
+        constant to an edge afterwards bends the branch away from the data.
 
     Returns
     -------
@@ -397,9 +483,22 @@ def fit_fluid_branch(
     """
     delta, rho, rho_sem, fluid = _fluid_points(delta, rho, rho_sem, solid_rho, 5)
     d, r, e = delta[fluid], rho[fluid], rho_sem[fluid]
+    raise_problems(
+        positive(f"{name} edge's standard error", edge[1])
+        for name, edge in (("failure", failure), ("refreeze", refreeze))
+        if edge is not None
+    )
 
     def residual(x):
-        return r - fluid_branch_rho(d, *x), e
+        raw, err = [r - fluid_branch_rho(d, *x)], [e]
+        if failure is not None:  # an edge the form cannot have (rho_* <= 1/2) is far off
+            edge = _upper_edge(*x)
+            raw.append([failure[0] - (edge if math.isfinite(edge) else 10.0)])
+            err.append([failure[1]])
+        if refreeze is not None:
+            raw.append([refreeze[0] - x[1]])
+            err.append([refreeze[1]])
+        return np.concatenate(raw), np.concatenate(err)
 
     # the square root makes rho_1 fall steeply just above delta_*, so rho_* may lie well
     # above the highest fluid point: start from several (rho_*, delta_*), keep the best;
@@ -420,8 +519,7 @@ def fit_fluid_branch(
             )
     fit = min(fits, key=lambda f: f.reduced_chi2)
     edge, edge_se = _edge_with_error(fit)
-    failure, refreeze = _edges(delta, ~fluid)
-    return FluidBranchFit(fit, fluid, edge, edge_se, failure, refreeze)
+    return FluidBranchFit(fit, fluid, edge, edge_se, *_edges(delta, ~fluid))
 
 
 def power_law_rho(

@@ -1,9 +1,11 @@
 """The calibration file: the continuum constants fitted on MD runs, as TOML.
 
-Layout (schema version 1)::
+Layout (schema version 2; version 1 is the same without ``sliding_tolerance``,
+``interval_95``, ``[undetermined]``, ``[covariance]`` and ``[gate]``, and still reads)::
 
     format = "stickslip-calibration"
-    schema_version = 1
+    schema_version = 2
+    sliding_tolerance = 1e-9        # rho's convention: static below 1 - tol of the limit
 
     [provenance]
     package_version = "0.2.0"
@@ -18,15 +20,34 @@ Layout (schema version 1)::
     rms = 0.009                     # ... and root mean square (data units)
     runs = ["runs/uniform_up_down.h5"]
     note = ""
+    interval_95 = [0.2, 0.28]       # only for a constant that ended on a bound of its fit:
+                                    # its one-sided 95 % interval (standard_error is nan)
 
     [derived.delta_c]               # optional: quantities derived from the constants
     ...                             # (the same fields)
+
+    [undetermined.D]                # optional: constants the data could not determine
+    reason = "..."                  # (the continuum keeps its default for them)
+
+    [covariance]                    # optional: the constants' covariance matrix
+    names = ["rho_star", "delta_star", "A", "mu_f", "q"]
+    matrix = [[...], ...]           # symmetric, positive definite, in the order of names
+
+    [gate]                          # optional: the steady-sliding check against held-out MD
+    passed = true
+    rms = 0.03                      # of sigma/m, over the runs
+    chi2 = 12.0                     # sum of squared normalised differences ...
+    dof = 12                        # ... over this many runs
+    runs = ["runs/sliding-....h5"]
+    note = "..."
 
 The constants are those of :data:`CONSTANT_NAMES`, in the paper's units (lengths d_p, masses
 m_p, times sqrt(d_p/g)): rho_star, delta_star, A (Eq. 2's reaction), D (d_p^2) and eps
 (sqrt(d_p/g)) of Eq. 2, mu_f (m_p sqrt(g/d_p) per unit length) and q of Eq. 3. The text is
 written here (no TOML writer is needed) and read back with :mod:`tomllib`; the file is
-written atomically.
+written atomically. The covariance gathers each fit's own block (constants of different fits
+are taken as uncorrelated; D and eps are conditional on the constants held in their fits);
+a file whose matrix is not positive definite is refused when read.
 """
 
 from __future__ import annotations
@@ -38,12 +59,15 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import git_commit, package_version
 from stickslip.core.validation import ParameterError
 
 FORMAT_NAME = "stickslip-calibration"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+READABLE_VERSIONS = (1, 2)
 CONSTANT_NAMES = ("rho_star", "delta_star", "A", "D", "eps", "mu_f", "q")
 """The continuum parameters a calibration file may set (fields of ContinuumParameters)."""
 NUMBER_FIELDS = ("value", "standard_error", "reduced_chi2", "rms")
@@ -77,15 +101,52 @@ class CalibratedConstant:
     rms: float
     runs: tuple[str, ...] = ()
     note: str = ""
+    interval_95: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Gate:
+    """The calibrated continuum's steady sliding held against MD runs no fit used.
+
+    Attributes
+    ----------
+    passed : bool
+        Whether the calibration passed (the rule is the campaign's, in ``note``).
+    rms : float
+        Root mean square of model - MD of the stress ratio sigma/m over the runs.
+    chi2 : float
+        Sum of the squared differences over their combined errors.
+    dof : int
+        The number of runs compared.
+    runs : tuple of str
+        The MD runs compared.
+    note : str
+        The rule and what failed.
+    """
+
+    passed: bool
+    rms: float
+    chi2: float
+    dof: int
+    runs: tuple[str, ...] = ()
+    note: str = ""
 
 
 @dataclass(frozen=True)
 class Calibration:
-    """A calibration file's content: constants, derived quantities and provenance."""
+    """A calibration file's content: constants, derived quantities and provenance; the
+    constants' covariance (``covariance_names``, ``covariance``: None in version 1 files),
+    the constants the data left undetermined (name -> reason), the gate, and the sliding
+    tolerance of the rho the constants were fitted to."""
 
     constants: dict[str, CalibratedConstant]
     derived: dict[str, CalibratedConstant] = field(default_factory=dict)
     provenance: dict[str, str] = field(default_factory=dict)
+    covariance_names: tuple[str, ...] = ()
+    covariance: np.ndarray | None = None
+    undetermined: dict[str, str] = field(default_factory=dict)
+    gate: Gate | None = None
+    sliding_tolerance: float = 1e-9
 
 
 def _string(text: str) -> str:
@@ -110,25 +171,51 @@ def _number(x: float) -> str:
     return repr(float(x))
 
 
+def _strings(items) -> str:
+    return "[" + ", ".join(_string(r) for r in items) + "]"
+
+
 def _entry(table: str, c: CalibratedConstant) -> list[str]:
-    runs = ", ".join(_string(r) for r in c.runs)
-    return [
+    lines = [
         f"[{table}.{c.name}]",
         f"value = {_number(c.value)}",
         f"standard_error = {_number(c.standard_error)}",
         f"fit = {_string(c.fit)}",
         f"reduced_chi2 = {_number(c.reduced_chi2)}",
         f"rms = {_number(c.rms)}",
-        f"runs = [{runs}]",
+        f"runs = {_strings(c.runs)}",
         f"note = {_string(c.note)}",
-        "",
     ]
+    if c.interval_95 is not None:
+        lines.append(f"interval_95 = [{_number(c.interval_95[0])}, {_number(c.interval_95[1])}]")
+    return [*lines, ""]
+
+
+def covariance_problem(names: tuple[str, ...], matrix: np.ndarray) -> str | None:
+    """Why ``matrix`` is no covariance of the constants ``names`` (None when it is one):
+    its shape, asymmetry, entries that are not finite, or not positive definite."""
+    matrix = np.asarray(matrix, dtype=float)
+    if matrix.shape != (len(names), len(names)):
+        return f"covariance is {matrix.shape}, valid: ({len(names)}, {len(names)}) for its names"
+    if not np.all(np.isfinite(matrix)):
+        return "covariance has entries that are not finite numbers"
+    if not np.allclose(matrix, matrix.T, rtol=1e-10, atol=0.0):
+        return "covariance is not symmetric"
+    smallest = float(np.linalg.eigvalsh(matrix).min()) if matrix.size else 1.0
+    if not smallest > 0:
+        return f"covariance is not positive definite (smallest eigenvalue {smallest:.3g})"
+    return None
 
 
 def calibration_text(
     constants: list[CalibratedConstant] | tuple[CalibratedConstant, ...],
     derived: list[CalibratedConstant] | tuple[CalibratedConstant, ...] = (),
     provenance: dict[str, str] | None = None,
+    *,
+    covariance: tuple[tuple[str, ...], np.ndarray] | None = None,
+    undetermined: dict[str, str] | None = None,
+    gate: Gate | None = None,
+    sliding_tolerance: float = 1e-9,
 ) -> str:
     """The TOML text of a calibration file (see the module docstring for the layout).
 
@@ -136,9 +223,23 @@ def calibration_text(
     ------
     ParameterError
         A constant not of :data:`CONSTANT_NAMES`, a name given twice, a derived name that is
-        not a bare TOML key, or a value that is not a finite number.
+        not a bare TOML key, a value that is not a finite number, or a covariance that is not
+        one of the constants given (:func:`covariance_problem`).
     """
     problems = []
+    if covariance is not None:
+        names, matrix = tuple(covariance[0]), np.asarray(covariance[1], dtype=float)
+        given = {c.name for c in constants}
+        problems += [
+            f"covariance names {n!r}, not a constant given" for n in names if n not in given
+        ]
+        problems.append(covariance_problem(names, matrix))
+    problems += [
+        f"undetermined {n!r} is not one of {', '.join(CONSTANT_NAMES)}"
+        for n in (undetermined or {})
+        if n not in CONSTANT_NAMES
+    ]
+    problems = [p for p in problems if p]
     for c in constants:
         if c.name not in CONSTANT_NAMES:
             problems.append(f"constant {c.name!r} is not one of {', '.join(CONSTANT_NAMES)}")
@@ -161,6 +262,7 @@ def calibration_text(
         "# Units: lengths d_p, masses m_p, times sqrt(d_p/g).",
         f"format = {_string(FORMAT_NAME)}",
         f"schema_version = {SCHEMA_VERSION}",
+        f"sliding_tolerance = {_number(sliding_tolerance)}",
         "",
         "[provenance]",
         *(f"{key} = {_string(value)}" for key, value in prov.items()),
@@ -170,6 +272,29 @@ def calibration_text(
         lines += _entry("constants", c)
     for c in derived:
         lines += _entry("derived", c)
+    for name, reason in (undetermined or {}).items():
+        lines += [f"[undetermined.{name}]", f"reason = {_string(reason)}", ""]
+    if covariance is not None:
+        rows = ",\n".join(
+            "  [" + ", ".join(_number(x) for x in row) + "]" for row in np.asarray(covariance[1])
+        )
+        lines += [
+            "[covariance]",
+            f"names = {_strings(covariance[0])}",
+            f"matrix = [\n{rows},\n]",
+            "",
+        ]
+    if gate is not None:
+        lines += [
+            "[gate]",
+            f"passed = {'true' if gate.passed else 'false'}",
+            f"rms = {_number(gate.rms)}",
+            f"chi2 = {_number(gate.chi2)}",
+            f"dof = {int(gate.dof)}",
+            f"runs = {_strings(gate.runs)}",
+            f"note = {_string(gate.note)}",
+            "",
+        ]
     return "\n".join(lines)
 
 
@@ -185,15 +310,18 @@ def write_calibration(
     path: str | os.PathLike,
     constants: list[CalibratedConstant] | tuple[CalibratedConstant, ...],
     derived: list[CalibratedConstant] | tuple[CalibratedConstant, ...] = (),
+    **extra,
 ) -> Path:
-    """Write a calibration file atomically, stamped with version, commit and time.
+    """Write a calibration file atomically, stamped with version, commit and time;
+    ``extra``: the keyword arguments of :func:`calibration_text` (covariance, undetermined,
+    gate, sliding_tolerance).
 
     Raises
     ------
     ParameterError
         As :func:`calibration_text`.
     """
-    return write_text_atomic(Path(path), calibration_text(constants, derived))
+    return write_text_atomic(Path(path), calibration_text(constants, derived, **extra))
 
 
 def _constant(path: Path, table: str, name: str, entry) -> CalibratedConstant:
@@ -216,6 +344,13 @@ def _constant(path: Path, table: str, name: str, entry) -> CalibratedConstant:
     for key in ("fit", "note"):
         if not isinstance(entry.get(key, ""), str):
             problems.append(f"{where}.{key} = {entry[key]!r}; valid: a string")
+    interval = entry.get("interval_95")
+    if interval is not None and not (
+        isinstance(interval, list)
+        and len(interval) == 2
+        and all(isinstance(x, int | float) and not isinstance(x, bool) for x in interval)
+    ):
+        problems.append(f"{where}.interval_95 = {interval!r}; valid: [low, high]")
     if problems:
         raise ParameterError(problems)
     return CalibratedConstant(
@@ -223,6 +358,7 @@ def _constant(path: Path, table: str, name: str, entry) -> CalibratedConstant:
         fit=entry.get("fit", ""),
         runs=tuple(runs),
         note=entry.get("note", ""),
+        interval_95=None if interval is None else (float(interval[0]), float(interval[1])),
         **numbers,
     )
 
@@ -247,11 +383,13 @@ def read_calibration(path: str | os.PathLike) -> Calibration:
         raise ParameterError([f"{path}: not valid TOML ({' '.join(str(err).split())})"]) from None
     if data.get("format") != FORMAT_NAME:
         raise ParameterError([f"{path}: format = {data.get('format')!r}; valid: {FORMAT_NAME!r}"])
-    if data.get("schema_version") != SCHEMA_VERSION:
+    if data.get("schema_version") not in READABLE_VERSIONS:
+        valid = ", ".join(map(str, READABLE_VERSIONS))
         raise ParameterError(
-            [f"{path}: schema_version = {data.get('schema_version')!r}; valid: {SCHEMA_VERSION}"]
+            [f"{path}: schema_version = {data.get('schema_version')!r}; valid: {valid}"]
         )
-    tables = {key: data.get(key, {}) for key in ("constants", "derived", "provenance")}
+    keys = ("constants", "derived", "provenance", "undetermined", "covariance", "gate")
+    tables = {key: data.get(key, {}) for key in keys}
     bad = [f"{path}: {key} is not a table" for key, t in tables.items() if not isinstance(t, dict)]
     unknown = [
         f"{path}: unknown constant {name!r}; valid: {', '.join(CONSTANT_NAMES)}"
@@ -260,10 +398,42 @@ def read_calibration(path: str | os.PathLike) -> Calibration:
     ]
     if bad or unknown:
         raise ParameterError(bad + unknown)
+    constants = {n: _constant(path, "constants", n, e) for n, e in tables["constants"].items()}
+    names, matrix = (), None
+    if tables["covariance"]:
+        names = tuple(tables["covariance"].get("names", ()))
+        try:
+            matrix = np.array(tables["covariance"].get("matrix"), dtype=float)
+        except (TypeError, ValueError):
+            matrix = np.full((0, 1), np.nan)
+        problem = covariance_problem(names, matrix)
+        if problem is None and not set(names) <= set(constants):
+            problem = "covariance names constants the file does not hold"
+        if problem:
+            raise ParameterError([f"{path}: {problem}"])
+    gate = None
+    if tables["gate"]:
+        g = tables["gate"]
+        try:
+            gate = Gate(
+                passed=bool(g["passed"]),
+                rms=float(g["rms"]),
+                chi2=float(g["chi2"]),
+                dof=int(g["dof"]),
+                runs=tuple(g.get("runs", ())),
+                note=str(g.get("note", "")),
+            )
+        except (KeyError, TypeError, ValueError) as err:
+            raise ParameterError([f"{path}: gate is incomplete ({err})"]) from None
     return Calibration(
-        constants={n: _constant(path, "constants", n, e) for n, e in tables["constants"].items()},
+        constants=constants,
         derived={n: _constant(path, "derived", n, e) for n, e in tables["derived"].items()},
         provenance={k: str(v) for k, v in tables["provenance"].items()},
+        covariance_names=names,
+        covariance=matrix,
+        undetermined={n: str(e.get("reason", "")) for n, e in tables["undetermined"].items()},
+        gate=gate,
+        sliding_tolerance=float(data.get("sliding_tolerance", 1e-9)),
     )
 
 

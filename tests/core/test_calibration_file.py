@@ -5,12 +5,14 @@ import datetime as dt
 import math
 import tomllib
 
+import numpy as np
 import pytest
 
 from stickslip import __version__
 from stickslip.core.calibration_file import (
     CONSTANT_NAMES,
     CalibratedConstant,
+    Gate,
     calibration_text,
     read_calibration,
     read_constants,
@@ -54,7 +56,7 @@ def test_round_trip_of_every_field(tmp_path):
     derived = [entry("delta_c", 0.2933, fit="fluid_branch")]
     path = write_calibration(tmp_path / "cal.toml", [*CONSTANTS[:-1], odd], derived)
     data = tomllib.loads(path.read_text())  # valid TOML
-    assert data["format"] == "stickslip-calibration" and data["schema_version"] == 1
+    assert data["format"] == "stickslip-calibration" and data["schema_version"] == 2
     back = read_calibration(path)
     assert list(back.constants) == list(PAPER)
     for c in CONSTANTS[:-1]:
@@ -103,7 +105,7 @@ EXPECTED = {
     "missing": "no such calibration file",
     "not toml": "not valid TOML",
     "other format": "format = 'something'; valid: 'stickslip-calibration'",
-    "other version": "schema_version = 7; valid: 1",
+    "other version": "schema_version = 7; valid: 1, 2",
     "unknown": "unknown constant 'Dee'; valid: rho_star",
     "no value": "constants.D.value = None; valid: a number",
     "text value": "constants.D.value = 'two'; valid: a number",
@@ -119,3 +121,49 @@ def test_reading_refuses_bad_files_in_one_line_naming_the_file(tmp_path, case):
         read_constants(path)
     (line,) = str(err.value).split("\n")
     assert line.startswith(f"{path}: ") and EXPECTED[case] in line, line
+
+
+def test_version_2_carries_the_covariance_bounds_undetermined_constants_and_the_gate(tmp_path):
+    names = ("rho_star", "delta_star", "A")
+    cov = np.array([[4e-4, 1e-5, -2e-4], [1e-5, 1e-4, 0.0], [-2e-4, 0.0, 1e-3]])
+    on_bound = entry("delta_star", 0.28, standard_error=math.nan, interval_95=(0.21, 0.28))
+    gate = Gate(passed=False, rms=0.05, chi2=40.0, dof=12, runs=("runs/g.h5",), note="rms > 0.03")
+    path = write_calibration(
+        tmp_path / "cal.toml",
+        [CONSTANTS[0], on_bound, CONSTANTS[2]],
+        covariance=(names, cov),
+        undetermined={"D": "the stationary profile misses the data"},
+        gate=gate,
+        sliding_tolerance=1e-2,
+    )
+    back = read_calibration(path)
+    assert back.covariance_names == names and np.array_equal(back.covariance, cov)
+    assert back.constants["delta_star"].interval_95 == (0.21, 0.28)
+    assert back.undetermined == {"D": "the stationary profile misses the data"}
+    assert back.gate == gate and back.sliding_tolerance == 1e-2
+    assert read_constants(path) == {"rho_star": 0.6, "delta_star": 0.28, "A": 25.0}
+
+
+def test_version_1_files_still_read(tmp_path):
+    path = write_calibration(tmp_path / "cal.toml", CONSTANTS)
+    text = path.read_text().replace("schema_version = 2", "schema_version = 1")
+    old = tmp_path / "v1.toml"
+    old.write_text("\n".join(ln for ln in text.splitlines() if "sliding_tolerance" not in ln))
+    back = read_calibration(old)
+    assert read_constants(old) == PAPER and back.covariance is None and back.gate is None
+    assert back.sliding_tolerance == 1e-9  # the MD's own convention, the only one before
+
+
+def test_a_covariance_that_is_not_positive_definite_is_refused_in_one_line(tmp_path):
+    names = ("rho_star", "A")
+    bad = np.array([[1.0, 2.0], [2.0, 1.0]])  # eigenvalues 3 and -1
+    with pytest.raises(ParameterError, match="not positive definite"):
+        calibration_text(CONSTANTS, covariance=(names, bad))
+    path = write_calibration(tmp_path / "cal.toml", CONSTANTS, covariance=(names, np.eye(2)))
+    path.write_text(
+        path.read_text().replace("[1.0, 0.0]", "[1.0, 2.0]").replace("[0.0, 1.0]", "[2.0, 1.0]")
+    )
+    with pytest.raises(ParameterError) as err:
+        read_calibration(path)
+    (line,) = str(err.value).split("\n")
+    assert line.startswith(f"{path}: covariance is not positive definite"), line
