@@ -84,7 +84,7 @@ MEASURABLE_SE = 3.0
 """Bins enter the fit of Eq. 3 where dv/dy and 1 - rho both exceed this many standard
 errors."""
 CLEARLY_BETTER_AIC = 10.0
-"""A form fits clearly better than another when its AIC (chi^2 + 2 k) is lower by more than
+"""A form fits clearly better than another when its QAIC (chi^2/c + 2 k) is lower by more than
 this (Burnham and Anderson: the other then has essentially no support)."""
 FINE_PER_BIN = 40
 """Points per bin of the fine grid on which the constitutive fit integrates Eq. 3."""
@@ -136,12 +136,6 @@ class FitResult:
     normalized_residuals: np.ndarray
     on_bound: dict[str, str] = field(default_factory=dict)
     interval_95: dict[str, tuple[float, float]] = field(default_factory=dict)
-
-    @property
-    def aic(self) -> float:
-        """Akaike's criterion for known errors, chi^2 + 2 k."""
-        chi2 = float(np.sum(self.normalized_residuals**2))
-        return chi2 + 2 * len(self.names)
 
 
 def _weighted_fit(
@@ -402,7 +396,7 @@ def edge_matched_A(
     return A, abs(2.0 * edge * log_term / gap**2) * edge_se
 
 
-def _edges(delta: np.ndarray, solid: np.ndarray):
+def measured_edges(delta: np.ndarray, solid: np.ndarray):
     """Brackets of the solid's failure (steps up) and the fluid's freezing (steps down)."""
     failure, refreeze = [], []
     for i in range(1, delta.size):
@@ -519,7 +513,7 @@ def fit_fluid_branch(
             )
     fit = min(fits, key=lambda f: f.reduced_chi2)
     edge, edge_se = _edge_with_error(fit)
-    return FluidBranchFit(fit, fluid, edge, edge_se, *_edges(delta, ~fluid))
+    return FluidBranchFit(fit, fluid, edge, edge_se, *measured_edges(delta, ~fluid))
 
 
 def power_law_rho(
@@ -551,9 +545,9 @@ class FormComparison:
     fits : dict
         Form name (:data:`FORMS`) -> its :class:`FitResult`.
     best : str
-        The form of lowest AIC.
+        The form of lowest QAIC.
     clearly_better : str or None
-        A form other than "eq2" whose AIC is lower than Eq. 2's by more than
+        A form other than "eq2" whose QAIC is lower than Eq. 2's by more than
         :data:`CLEARLY_BETTER_AIC`, or None.
     verdict : str
         One line: the residuals of each form and the conclusion.
@@ -571,8 +565,11 @@ def compare_forms(
     """Fit the fluid branch by Eq. 2's form and by the alternatives of :data:`FORMS`.
 
     The same points as :func:`fit_fluid_branch` (rho <= ``solid_rho``) and the same weights.
-    The forms are compared by AIC = chi^2 + 2 k (k parameters, errors taken as known): one
-    fits clearly better when its AIC is lower by more than :data:`CLEARLY_BETTER_AIC`.
+    The forms are compared by the quasi-likelihood AIC, QAIC = chi^2/c + 2 k (k parameters),
+    c the reduced chi^2 of the richest form (the power law) where above 1: with error bars
+    that do not account for the scatter, the unscaled chi^2 would count every misfit c times
+    over. One fits clearly better when its QAIC is lower by more than
+    :data:`CLEARLY_BETTER_AIC`.
 
     Raises
     ------
@@ -611,18 +608,23 @@ def compare_forms(
         ),
         key=lambda f: f.reduced_chi2,
     )
-    aic = {name: f.aic for name, f in fits.items()}
+    scale = max(1.0, fits["power_law"].reduced_chi2)
+    aic = {
+        name: float(np.sum(f.normalized_residuals**2)) / scale + 2 * len(f.names)
+        for name, f in fits.items()
+    }
     best = min(aic, key=aic.get)
     better = [n for n in fits if n != "eq2" and aic["eq2"] - aic[n] > CLEARLY_BETTER_AIC]
     clearly = min(better, key=aic.get) if better else None
     parts = [
-        f"{n}: reduced chi2 {f.reduced_chi2:.3g}, rms {f.rms:.3g}, AIC {aic[n]:.1f}"
+        f"{n}: reduced chi2 {f.reduced_chi2:.3g}, rms {f.rms:.3g}, QAIC {aic[n]:.1f}"
         for n, f in fits.items()
     ]
     conclusion = (
-        f"{clearly} fits clearly better than Eq. 2 (AIC lower by {aic['eq2'] - aic[clearly]:.1f})"
+        f"{clearly} fits clearly better than Eq. 2 (QAIC lower by "
+        f"{aic['eq2'] - aic[clearly]:.1f}, chi^2 scaled by {scale:.3g})"
         if clearly
-        else "no form fits clearly better than Eq. 2"
+        else f"no form fits clearly better than Eq. 2 (chi^2 scaled by {scale:.3g})"
     )
     return FormComparison(fits, best, clearly, "; ".join(parts) + "; " + conclusion)
 
@@ -1231,7 +1233,7 @@ def _schedule(run: Run, source: str) -> tuple[np.ndarray, np.ndarray]:
     return sched[:, 0], sched[:, 1]
 
 
-def _layer_rho(run: Run, wall_bins: int, source: str) -> np.ndarray:
+def layer_rho(run: Run, wall_bins: int, source: str) -> np.ndarray:
     """rho(t) averaged over the bins, less ``wall_bins`` at each wall."""
     if run.profiles is None:
         raise ParameterError([f"{source or 'run'}: no profiles"])
@@ -1294,7 +1296,7 @@ def stress_steps(
     starts, deltas = _schedule(run, source)
     p = float(_parameter(run, "p", source))
     raise_problems([positive("p", p)])
-    rho_t = _layer_rho(run, wall_bins, source)
+    rho_t = layer_rho(run, wall_bins, source)
     tp, ts = run.profiles.t, run.series.t
     last = max(float(tp[-1]), float(ts[-1]))
     ends = np.append(starts[1:], np.nextafter(last, math.inf))
@@ -1361,7 +1363,7 @@ def relaxation_after_step(
     """
     starts, deltas = _schedule(run, source)
     raise_problems([in_range("step", step, 1, starts.size - 1)])
-    rho_t = _layer_rho(run, wall_bins, source)
+    rho_t = layer_rho(run, wall_bins, source)
     tp = run.profiles.t
     end = starts[step + 1] if step + 1 < starts.size else np.nextafter(float(tp[-1]), math.inf)
     inside = (tp >= starts[step]) & (tp < end)

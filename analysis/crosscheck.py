@@ -2,7 +2,9 @@
 :mod:`stickslip.campaigns.crosscheck`, stored as ``crosscheck.json``), as Markdown and HTML:
 each statistic at each scene for every column, mean +- standard error (number of slips),
 and each model's difference to the MD in combined standard errors; where a model did not
-stick-slip, its regime (e.g. "stuck") in place of the numbers."""
+stick-slip, its regime (e.g. "stuck") in place of the numbers; then per scene the joint test
+of each column over all the statistics (T^2, its degrees of freedom, the p-value; the MD
+cell: the slips behind the MD's covariance)."""
 
 from __future__ import annotations
 
@@ -47,6 +49,19 @@ def rows_as_cells(record: dict) -> tuple[list[str], list[list[str]]]:
     for r in record["rows"]:
         cells = [f"{r['V0']:g}", f"{r['kappa']:g}", r["observable"]]
         cells += [_cell(r.get(c), c == "md") for c in present]
+        rows.append(cells)
+    tests = {}
+    for t in record.get("joint", []):
+        tests.setdefault((t["V0"], t["kappa"]), {})[t["column"]] = t
+    for (V0, kappa), found in tests.items():
+        slips = max(t["slips"] for t in found.values())
+        cells = [f"{V0:g}", f"{kappa:g}", "joint test", f"{slips} slips"]
+        for c in present[1:]:
+            t = found.get(c)
+            if t is None or not math.isfinite(t["T2"]):
+                cells.append("-")
+            else:
+                cells.append(f"T2 = {t['T2']:.3g} ({t['dof']}), p = {t['p']:.2g}")
         rows.append(cells)
     for kappa, found in record.get("thresholds", {}).items():
         cells = ["-", kappa, "sliding above V0"]

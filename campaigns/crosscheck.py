@@ -2,13 +2,22 @@
 the MD (mean +- standard error over its slips, pooled over seeds), the PDE with the paper's
 constants, and the PDE and the reduced model with each set of calibrated constants (labelled:
 "calibrated" for ``--params``, further ones by name), each difference to the MD also in
-combined standard errors; and the V0 above which each slides steadily. A model that does
-not stick-slip at a scene gives no statistics there; its regime is recorded instead.
+combined standard errors, and one joint test per scene and column over all the statistics
+(:mod:`stickslip.analysis.joint`: the MD's covariance of the statistics over its slips); and
+the V0 above which each slides steadily. A model that does not stick-slip at a scene gives no
+statistics there; its regime is recorded instead.
+
+A model column is ``draws`` continuum runs, each with its own noise seed and, for a
+calibration with a covariance (a calibration file of version 2), its own draw of the
+constants from it (:func:`stickslip.core.calibration_file.draw_constants`): the column's
+value is the mean over the draws, its error their standard deviation (the prediction's
+spread from the constants' uncertainty and the noise), and the joint test takes their
+covariance. With ``draws = 0`` each column is one run at the constants (its error the spread
+of its own slips' mean).
 
 The MD comes from ensemble folders (:mod:`stickslip.campaigns.ensemble`: ``stickslip md
 --seeds``, or an MD scene's folder), one per scene, and from an MD V0 sweep for the sliding
-threshold; the continuum models run here, long enough for ``slips`` slips after the first,
-their standard errors from their own slips (the noise makes them scatter a little).
+threshold; the continuum models run here, long enough for ``slips`` slips after the first.
 """
 
 from __future__ import annotations
@@ -24,26 +33,26 @@ import numpy as np
 
 from stickslip.analysis import load_run
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.analysis.joint import joint_test, slip_vectors
+from stickslip.analysis.observables import CROSSCHECK, get
 from stickslip.analysis.slips import SLIDING_REGIMES, detect_slips
 from stickslip.campaigns import registry
 from stickslip.campaigns.ensemble import member_runs
 from stickslip.campaigns.tradeoff import stick_slip_t_end
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.core.atomic import write_text_atomic
+from stickslip.core.calibration_file import Calibration, draw_constants
 from stickslip.core.keys import content_key
 from stickslip.core.paper import NOISE_RATE
 from stickslip.core.sweeptable import read_table
+from stickslip.core.validation import ParameterError
 
-OBSERVABLES = {  # the table's name: the per-event statistic
-    "period": "period",
-    "onset_stress_ratio": "onset_stress_ratio",
-    "slip_duration": "slip_duration",
-    "deflection_drop": "deflection_drop",
-    "deflection_after_slip": "deflection_min",
-    "V_m": "v_max",
-}
+OBSERVABLES = CROSSCHECK
+"""The statistics of the table, in its order (:mod:`stickslip.analysis.observables`)."""
 CALIBRATED_MODELS = ("pde", "reduced")
 """The models run with each calibration, as columns "MODEL (LABEL)"."""
+DRAWS = 30
+"""Continuum runs per model column (constants and noise seed drawn for each)."""
 
 
 @dataclass(frozen=True)
@@ -56,12 +65,16 @@ class Estimate:
     regime: str = ""
 
 
-def md_estimates(folder: Path) -> dict[str, Estimate]:
-    """The MD's pooled statistics from an ensemble folder (every seed's segments joined)."""
+def md_runs(folder: Path) -> list:
+    """The runs of an ensemble folder, every seed's segments joined."""
     seeds = sorted(int(p.name.removeprefix("seed")) for p in Path(folder).glob("seed*"))
     runs = [join_segments(member_runs(Path(folder), seed)) for seed in seeds]
-    runs = [run for run in runs if len(run.series.t)]
-    return _estimates(runs)
+    return [run for run in runs if len(run.series.t)]
+
+
+def md_estimates(folder: Path) -> dict[str, Estimate]:
+    """The MD's pooled statistics from an ensemble folder (every seed's segments joined)."""
+    return _estimates(md_runs(folder))
 
 
 def _estimates(runs) -> dict[str, Estimate]:
@@ -70,9 +83,28 @@ def _estimates(runs) -> dict[str, Estimate]:
     pooled = pooled_statistics(runs)
     regimes = sorted({slip_statistics(run)["regime"] for run in runs})
     return {
-        name: Estimate(pooled[key]["mean"], pooled[key]["sem"], pooled[key]["n"], "/".join(regimes))
-        for name, key in OBSERVABLES.items()
+        name: Estimate(
+            pooled[get(name).key]["mean"],
+            pooled[get(name).key]["sem"],
+            pooled[get(name).key]["n"],
+            "/".join(regimes),
+        )
+        for name in OBSERVABLES
     }
+
+
+def drawn_estimates(found: list[dict[str, Estimate]]) -> dict[str, Estimate]:
+    """One column from its draws' estimates: per statistic the mean over the draws that give
+    it and their standard deviation (the prediction's spread); the regimes seen."""
+    regimes = "/".join(sorted({e.regime for f in found for e in f.values() if e.regime}))
+    out = {}
+    for name in OBSERVABLES:
+        means = np.array([f[name].mean for f in found if math.isfinite(f[name].mean)])
+        sd = float(np.std(means, ddof=1)) if means.size > 1 else math.nan
+        out[name] = Estimate(
+            float(means.mean()) if means.size else math.nan, sd, means.size, regimes
+        )
+    return out
 
 
 MAX_MODEL_T_END = 20000.0
@@ -81,10 +113,14 @@ the MD's onset (calibrated constants can put delta_c far up) gets this long to s
 
 
 def model_estimates(
-    model: str, p: ContinuumParameters, slips: int = 8, max_t_end: float = MAX_MODEL_T_END
+    model: str,
+    p: ContinuumParameters,
+    slips: int = 8,
+    max_t_end: float = MAX_MODEL_T_END,
+    seed: int = 0,
 ) -> dict[str, Estimate]:
     """A continuum model's statistics over ``slips`` slips after the first (from rest, the
-    paper's noise).
+    paper's noise rate, drawn with ``seed``).
 
     The run lasts :func:`stick_slip_t_end` for ``2 slips`` (its period estimate, from the
     paper's constants, runs short at large V0); where that held fewer than ``slips + 1``
@@ -95,7 +131,7 @@ def model_estimates(
     entry = registry.get(model)
     t_end = stick_slip_t_end(p, 2 * slips)
     while True:
-        run = entry.run(p, Noise(rate=NOISE_RATE), entry.settings(), t_end=t_end)
+        run = entry.run(p, Noise(rate=NOISE_RATE), entry.settings(), t_end=t_end, seed=seed)
         events = detect_slips(run)
         if len(events) > slips or t_end >= max_t_end:
             return _estimates([run])
@@ -136,7 +172,7 @@ def md_sliding_threshold(sweep_folder: Path, kappa: float = 2.7) -> dict | None:
     return out
 
 
-def column_names(calibrations: Mapping[str, Mapping[str, float]] | None) -> list[str]:
+def column_names(calibrations: Mapping | None) -> list[str]:
     """The table's columns: the MD, the PDE with the paper's constants, then per calibration
     label each of :data:`CALIBRATED_MODELS`."""
     names = ["md", "pde (paper)"]
@@ -145,81 +181,147 @@ def column_names(calibrations: Mapping[str, Mapping[str, float]] | None) -> list
     return names
 
 
+def constants_of(calibration: Calibration | Mapping[str, float]) -> dict[str, float]:
+    """The constants of a calibration (a file's, or a plain mapping of them)."""
+    if isinstance(calibration, Calibration):
+        return {name: c.value for name, c in calibration.constants.items()}
+    return dict(calibration)
+
+
+def _valid(constants: dict) -> bool:
+    try:
+        ContinuumParameters(**constants)
+    except ParameterError:
+        return False
+    return True
+
+
+def constant_draws(calibration: Calibration | Mapping[str, float], n: int) -> list[dict]:
+    """``n`` sets of constants: drawn from the calibration's covariance (and its one-sided
+    intervals) where it has one, else ``n`` times its values; ``[values]`` for ``n = 0``."""
+    values = constants_of(calibration)
+    if n == 0:
+        return [values]
+    if not isinstance(calibration, Calibration) or calibration.covariance is None:
+        return [values] * n
+    bounded = {name: c.interval_95 for name, c in calibration.constants.items() if c.interval_95}
+    covariance = (calibration.covariance_names, calibration.covariance)
+    return draw_constants(values, covariance, bounded, n, seed=1, accept=_valid)
+
+
 def crosscheck(
     md_folders: Mapping[tuple[float, float], Path],
-    calibrations: Mapping[str, Mapping[str, float]] | None = None,
+    calibrations: Mapping[str, Calibration | Mapping[str, float]] | None = None,
     *,
     slips: int = 8,
+    draws: int = 0,
     max_t_end: float = MAX_MODEL_T_END,
     jobs: int = 1,
     store: Path | None = None,
     say: Callable[[str], None] = lambda text: None,
-) -> list[dict]:
-    """The table's rows: one per (scene, observable), every column's estimate (with the
-    model's regime) and each model's z against the MD. ``calibrations`` maps a label to
-    calibrated constants (ContinuumParameters fields), each giving the columns "pde (LABEL)"
-    and "reduced (LABEL)"; without it only the paper's PDE is set against the MD. The
-    continuum runs (one per scene and column) go ``jobs`` at a time in worker processes;
-    the table is the same for any ``jobs``. With a ``store`` folder each run's estimates are
-    kept there under a key of everything that determines them (model, physics, settings,
-    noise, ``slips``, ``max_t_end``) and reused when asked again."""
-    columns = {scene: {"md": md_estimates(folder)} for scene, folder in md_folders.items()}
-    runs = {}  # (scene, column): (model, parameters)
+) -> tuple[list[dict], list[dict]]:
+    """The table's rows, one per (scene, observable), every column's estimate (with the
+    model's regime) and each model's z against the MD; and the joint tests, one per scene and
+    model column (:func:`stickslip.analysis.joint.joint_test`). ``calibrations`` maps a label
+    to a calibration (a file's, with its covariance, or a plain mapping of constants), each
+    giving the columns "pde (LABEL)" and "reduced (LABEL)"; without it only the paper's PDE is
+    set against the MD. Each model column is ``draws`` runs (module docstring; 0: one run at
+    the constants). The continuum runs go ``jobs`` at a time in worker processes; the table
+    is the same for any ``jobs``. With a ``store`` folder each run's estimates are kept there
+    under a key of everything that determines them (model, physics, settings, noise and its
+    seed, ``slips``, ``max_t_end``) and reused when asked again."""
+    scenes_md = {scene: md_runs(folder) for scene, folder in md_folders.items()}
+    columns = {scene: {"md": _estimates(runs)} for scene, runs in scenes_md.items()}
+    sets = {"paper": [{}] * max(draws, 1)}
+    sets.update({label: constant_draws(c, draws) for label, c in (calibrations or {}).items()})
+    runs = {}  # (scene, column, draw): (model, parameters, seed)
+    order = {}
     for V0, kappa in md_folders:
         paper = ContinuumParameters(V0=V0, kappa=kappa)
-        runs[(V0, kappa), "pde (paper)"] = ("pde", paper)
-        for label, constants in (calibrations or {}).items():
+        order[V0, kappa] = ["pde (paper)"]
+        for k, constants in enumerate(sets["paper"]):
+            runs[(V0, kappa), "pde (paper)", k] = ("pde", paper.replace(**constants), k)
+        for label in calibrations or {}:
             for model in CALIBRATED_MODELS:
-                runs[(V0, kappa), f"{model} ({label})"] = (model, paper.replace(**constants))
+                column = f"{model} ({label})"
+                order[V0, kappa].append(column)
+                for k, constants in enumerate(sets[label]):
+                    runs[(V0, kappa), column, k] = (model, paper.replace(**constants), k)
     found = _model_runs(runs, slips, max_t_end, jobs, store, say)
-    for (scene, column), estimates in found.items():
-        columns[scene][column] = estimates
-    rows = []
+    per_column = {}
+    for (scene, column, _), estimates in found.items():
+        per_column.setdefault((scene, column), []).append(estimates)
+    for (scene, column), estimates in per_column.items():
+        columns[scene][column] = estimates[0] if draws == 0 else drawn_estimates(estimates)
+    rows, joint = [], []
     for (V0, kappa), scene_columns in columns.items():
-        order = ["md"] + [column for (scene, column) in runs if scene == (V0, kappa)]
         for name in OBSERVABLES:
             md = scene_columns["md"][name]
             row = {"V0": V0, "kappa": kappa, "observable": name}
-            for column in order:
+            for column in ["md", *order[V0, kappa]]:
                 e = scene_columns[column][name]
                 row[column] = {"mean": e.mean, "sem": e.sem, "n": e.n, "regime": e.regime}
                 if column != "md":
                     row[column]["z"] = z_score(e, md)
             rows.append(row)
-    return rows
+        vectors = slip_vectors(scenes_md[V0, kappa])
+        for column in order[V0, kappa]:
+            drawn = per_column[(V0, kappa), column]
+            means = np.array([[d[n].mean for n in OBSERVABLES] for d in drawn])
+            if draws == 0:
+                cov = np.diag([scene_columns[column][n].sem ** 2 for n in OBSERVABLES])
+            else:
+                finite = means[np.all(np.isfinite(means), axis=1)]
+                cov = (
+                    np.cov(finite, rowvar=False)
+                    if len(finite) > 1
+                    else np.full((len(OBSERVABLES),) * 2, math.nan)
+                )
+            mean = np.array([scene_columns[column][n].mean for n in OBSERVABLES])
+            test = joint_test(vectors, mean, cov, OBSERVABLES)
+            joint.append({"V0": V0, "kappa": kappa, "column": column, **test.as_dict()})
+    return rows, joint
 
 
 def _model_runs(runs: dict, slips: int, max_t_end: float, jobs: int, store, say) -> dict:
-    """:func:`model_estimates` of every (scene, column): (model, parameters), ``jobs`` at a
-    time, each shown as it finishes; those kept in ``store`` are read instead."""
+    """:func:`model_estimates` of every (scene, column, draw): (model, parameters, seed),
+    ``jobs`` at a time, each column shown as its last draw finishes; those kept in ``store``
+    are read instead."""
     paths = {key: _stored_path(store, *run, slips, max_t_end) for key, run in runs.items()}
     done = {key: _read_estimates(path) for key, path in paths.items() if path and path.exists()}
-    for key in done:
-        say(f"V0 = {key[0][0]:g}, kappa = {key[0][1]:g}: {key[1]} read from {paths[key]}")
+    if done:
+        say(f"{len(done)} of {len(runs)} continuum runs read from {store}")
+    left = {}
+    for key in runs:
+        left[key[:2]] = left.get(key[:2], 0) + (key not in done)
 
     def finished(key, estimates):
         if paths[key]:
             _write_estimates(paths[key], estimates)
-        (V0, kappa), column = key
-        say(f"V0 = {V0:g}, kappa = {kappa:g}: {column} done")
         done[key] = estimates
+        left[key[:2]] -= 1
+        if left[key[:2]] == 0:
+            (V0, kappa), column = key[:2]
+            say(f"V0 = {V0:g}, kappa = {kappa:g}: {column} done")
 
     todo = {key: run for key, run in runs.items() if key not in done}
     if jobs <= 1:
-        for key, run in todo.items():
-            finished(key, model_estimates(*run, slips, max_t_end))
+        for key, (model, p, seed) in todo.items():
+            finished(key, model_estimates(model, p, slips, max_t_end, seed))
     elif todo:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = {
-                pool.submit(model_estimates, *run, slips, max_t_end): key
-                for key, run in todo.items()
+                pool.submit(model_estimates, model, p, slips, max_t_end, seed): key
+                for key, (model, p, seed) in todo.items()
             }
             for future in as_completed(futures):
                 finished(futures[future], future.result())
     return {key: done[key] for key in runs}
 
 
-def _stored_path(store, model: str, p: ContinuumParameters, slips: int, max_t_end: float):
+def _stored_path(
+    store, model: str, p: ContinuumParameters, seed: int, slips: int, max_t_end: float
+):
     if store is None:
         return None
     determined_by = {
@@ -230,6 +332,8 @@ def _stored_path(store, model: str, p: ContinuumParameters, slips: int, max_t_en
         "slips": slips,
         "max_t_end": max_t_end,
     }
+    if seed:  # the first seed's key is the one before seeds were drawn
+        determined_by["seed"] = seed
     return Path(store) / f"{model}-{content_key(determined_by)}.json"
 
 
@@ -269,15 +373,16 @@ def model_sliding_threshold(model: str, p: ContinuumParameters) -> float:
 
 def thresholds(
     sweep_folder: Path | None,
-    calibrations: Mapping[str, Mapping[str, float]] | None,
+    calibrations: Mapping[str, Calibration | Mapping[str, float]] | None,
     kappa: float = 2.7,
 ) -> dict:
-    """The sliding thresholds of every column (:func:`column_names`) at ``kappa``."""
+    """The sliding thresholds of every column (:func:`column_names`) at ``kappa``, at the
+    calibrations' constants."""
     paper = ContinuumParameters(kappa=kappa)
     out = {"md": md_sliding_threshold(sweep_folder, kappa) if sweep_folder else None}
     out["pde (paper)"] = model_sliding_threshold("pde", paper)
-    for label, constants in (calibrations or {}).items():
-        p = paper.replace(**constants)
+    for label, calibration in (calibrations or {}).items():
+        p = paper.replace(**constants_of(calibration))
         for model in CALIBRATED_MODELS:
             out[f"{model} ({label})"] = model_sliding_threshold(model, p)
     return out

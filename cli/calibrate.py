@@ -3,10 +3,12 @@ continuum constants of Eqs. 2-4.
 
 ``calibrate --out DIR [--quick] [--jobs N | --scheduler ADDR] [MD options]`` runs the
 campaign of :mod:`stickslip.campaigns.calibrate` (the uniform-delta cell and the sliding
-runs at controlled V, reusing complete runs in ``DIR/runs``), fits the constants, writes
-``DIR/calibration.toml`` and ``DIR/figures/``, and prints each constant with its standard
-error. ``calibration-run SCENE.json --out RUN.h5`` runs one scene in this process (what the
-campaign starts per run: LAMMPS keeps the contact history of one granular run per process).
+runs at controlled V, reusing complete runs in ``DIR/runs``), fits the constants at each
+sliding tolerance (:mod:`stickslip.campaigns.calibration_fit`), writes
+``DIR/calibration.toml`` and ``DIR/figures/`` (and ``DIR/calibration-tolTOL.toml`` for the
+other tolerances), and prints each constant with its standard error and the gate.
+``calibration-run SCENE.json --out RUN.h5`` runs one scene in this process (what the campaign
+starts per run: LAMMPS keeps the contact history of one granular run per process).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from stickslip.core.validation import ParameterError, raise_problems
+from stickslip.core.validation import ParameterError, in_range, raise_problems
 from stickslip.orchestrate.launch import MD_OPTIONS
 
 GRAIN_AND_CONTACT_OPTIONS = (
@@ -36,13 +38,10 @@ time step and the packing's seed); the scenes set the rest."""
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from stickslip.campaigns.calibrate import (
-        default_runs,
-        fit_campaign,
-        print_constants,
-        run_campaign,
-    )
+    from stickslip.campaigns.calibrate import default_runs, run_campaign
+    from stickslip.campaigns.calibration_fit import fit_campaign, print_constants
     from stickslip.campaigns.sweep import check_backend
+    from stickslip.core.mobilisation import TOLERANCES
 
     settings = {
         attr: getattr(args, attr)
@@ -58,6 +57,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         runs = default_runs(settings, quick=args.quick)
     except ParameterError as err:
         problems += err.problems
+    problems += [
+        in_range("sliding tolerance", tol, TOLERANCES[0], 1.0) for tol in args.sliding_tolerance
+    ]
     raise_problems(problems)
 
     def say(text: str) -> None:
@@ -75,13 +77,14 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     for name, message in result.failed.items():
         print(f"stickslip calibrate: run {name} failed: {message}", file=sys.stderr)
     done = {name: path for name, path in result.paths.items() if name not in result.failed}
-    calibration = fit_campaign(done, Path(args.out), say=say)
-    print_constants(calibration)
-    if calibration.file is not None:
-        say(f"wrote {calibration.file} and {len(calibration.figures)} figure files")
-    if calibration.edge_file is not None:
-        say(f"wrote {calibration.edge_file} (A from the solid's measured failure)")
-    return 1 if result.failed or calibration.missing else 0
+    missing = False
+    for tolerance in args.sliding_tolerance:
+        calibration = fit_campaign(done, Path(args.out), say=say, tolerance=tolerance)
+        print_constants(calibration)
+        if calibration.file is not None:
+            say(f"wrote {calibration.file} and {len(calibration.figures)} figure files")
+        missing = missing or bool(set(calibration.missing) - {"D", "eps"})
+    return 1 if result.failed or missing else 0
 
 
 def cmd_calibration_run(args: argparse.Namespace) -> int:
@@ -115,6 +118,13 @@ def cmd_calibration_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _tolerances(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: numbers separated by commas") from None
+
+
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     """Add ``calibrate`` and ``calibration-run`` to the ``stickslip`` command's subparsers."""
     c = sub.add_parser(
@@ -137,6 +147,15 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     c.add_argument("--workers", type=int, default=None, help="--scheduler local: worker processes")
     c.add_argument("--cache", default=None, help="packing cache folder")
+    c.add_argument(
+        "--sliding-tolerance",
+        type=_tolerances,
+        default=(1e-9, 1e-2),
+        metavar="TOL[,TOL...]",
+        help="fit rho formed at these sliding tolerances, each its own calibration file: a "
+        "contact slides at |F_t| >= (1 - TOL) mu |F_n| (default: 1e-9,1e-2; 1e-9 is the MD's "
+        "own rule and writes DIR/calibration.toml, another DIR/calibration-tolTOL.toml)",
+    )
     group = c.add_argument_group("MD grains and contacts (defaults: stickslip md's)")
     for option in GRAIN_AND_CONTACT_OPTIONS:
         attr, kind, text = MD_OPTIONS[option]

@@ -217,20 +217,32 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     from stickslip.analysis.figures.crosscheck import crosscheck_figure
     from stickslip.campaigns import crosscheck
     from stickslip.core.atomic import write_text_atomic
-    from stickslip.core.calibration_file import read_constants
+    from stickslip.core.calibration_file import read_calibration
     from stickslip.core.runformat import git_commit
 
     folders = _md_folders(args.md)
+    problems = [in_range("draws", args.draws, 0, 10_000), in_range("slips", args.slips, 1, 1000)]
     if args.md_sweep is not None and not (Path(args.md_sweep) / "sweep.csv").is_file():
-        raise ParameterError([f"md_sweep = {args.md_sweep!r} holds no sweep.csv"])
-    files = _variant_files(args.variant)
-    calibrations = {"calibrated": calibrated(args)} if args.params else {}
-    calibrations.update({label: read_constants(path) for label, path in files.items()})
+        problems.append(f"md_sweep = {args.md_sweep!r} holds no sweep.csv")
+    raise_problems(problems)
+    files = ({"calibrated": args.params} if args.params else {}) | _variant_files(args.variant)
+    calibrations, sources = {}, {}
+    for label, path in files.items():
+        calibration = read_calibration(path)
+        if calibration.gate is not None and not calibration.gate.passed:
+            label = f"{label}, gate failed"  # every table that shows it says so
+        calibrations[label], sources[label] = calibration, path
     say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
     jobs = args.jobs or os.cpu_count() or 1
     store = Path(args.out) / "models"
-    rows = crosscheck.crosscheck(
-        folders, calibrations, slips=args.slips, jobs=jobs, store=store, say=say
+    rows, joint = crosscheck.crosscheck(
+        folders,
+        calibrations,
+        slips=args.slips,
+        draws=args.draws,
+        jobs=jobs,
+        store=store,
+        say=say,
     )
     kappas = sorted({kappa for _, kappa in folders})
     sweep = Path(args.md_sweep) if args.md_sweep else None
@@ -241,8 +253,15 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
             f"V0={v:g} kappa={k:g}": crosscheck.md_parameters_of(f) for (v, k), f in folders.items()
         },
         "md_runs": crosscheck.source_runs(folders),
+        "joint": joint,
+        "draws": args.draws,
         "calibrations": {
-            label: {"file": ({"calibrated": args.params} | files)[label], "constants": c}
+            label: {
+                "file": sources[label],
+                "constants": crosscheck.constants_of(c),
+                "sliding_tolerance": c.sliding_tolerance,
+                "gate": None if c.gate is None else {"passed": c.gate.passed, "rms": c.gate.rms},
+            }
             for label, c in calibrations.items()
         },
         "command": " ".join(["stickslip", *sys.argv[1:]]),
@@ -382,6 +401,14 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     x.add_argument("--md-sweep", default=None, help="an MD V0 sweep folder (the MD's threshold)")
     x.add_argument("--slips", type=int, default=8, help="continuum slips per scene (default 8)")
+    x.add_argument(
+        "--draws",
+        type=int,
+        default=30,
+        help="continuum runs per model column, each with its own noise seed and its own draw "
+        "of the constants from the calibration's covariance (default 30; 0: one run at the "
+        "constants)",
+    )
     x.add_argument(
         "--jobs", type=int, default=None, help="continuum runs at once (default: the cores)"
     )

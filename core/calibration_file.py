@@ -56,6 +56,7 @@ import datetime as _dt
 import math
 import os
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -435,6 +436,46 @@ def read_calibration(path: str | os.PathLike) -> Calibration:
         gate=gate,
         sliding_tolerance=float(data.get("sliding_tolerance", 1e-9)),
     )
+
+
+def draw_constants(
+    values: dict[str, float],
+    covariance: tuple[tuple[str, ...], np.ndarray] | None,
+    bounded: dict[str, tuple[float, float]],
+    n: int,
+    seed: int,
+    accept: Callable[[dict[str, float]], bool] = lambda constants: True,
+    max_tries: int = 100,
+) -> list[dict[str, float]]:
+    """``n`` draws of the constants: those of the covariance from the multivariate normal
+    about ``values``, those ``bounded`` (on a bound: a one-sided interval) uniformly in their
+    interval, the rest held; a draw that ``accept`` refuses (outside a constant's range) is
+    drawn again, up to ``max_tries`` times each.
+
+    Raises
+    ------
+    ParameterError
+        When ``max_tries`` draws in a row were refused.
+    """
+    rng = np.random.default_rng(seed)
+    names, matrix = covariance if covariance is not None else ((), np.zeros((0, 0)))
+    mean = np.array([values[name] for name in names])
+    out = []
+    while len(out) < n:
+        for _ in range(max_tries):
+            draw = dict(values)
+            if names:
+                draw.update(zip(names, rng.multivariate_normal(mean, matrix), strict=True))
+            for name, (low, high) in bounded.items():
+                draw[name] = float(rng.uniform(low, high))
+            if accept(draw):
+                out.append({k: float(v) for k, v in draw.items()})
+                break
+        else:
+            raise ParameterError(
+                [f"draws of the constants: {max_tries} in a row outside their ranges"]
+            )
+    return out
 
 
 def read_constants(path: str | os.PathLike) -> dict[str, float]:

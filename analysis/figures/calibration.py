@@ -61,11 +61,14 @@ def fluid_branch_figure(
     rho_sem: np.ndarray,
     result: FluidBranchFit,
     path: str | Path,
+    edges: Sequence[tuple[str, float, float]] = (),
 ) -> list[Path]:
     """rho against delta = |sigma|/p at uniform delta with the fitted rho_1(delta) of Eq. 2.
 
     Fluid points filled, the solid branch (left out of the fit) open; the form's edges
-    delta_* and delta_c dashed (delta_c named in the legend when it lies far beyond the data).
+    delta_* and delta_c dashed (delta_c named in the legend when it lies far beyond the data);
+    ``edges`` (label, value, standard error), the measured edges, as shaded bands. The
+    residual panel shows the points' (an edge that was a datum of the fit is the band).
     """
     delta, rho, rho_sem = (np.asarray(a, dtype=float) for a in (delta, rho, rho_sem))
     fig, top, bottom = _panels()
@@ -82,10 +85,12 @@ def fluid_branch_figure(
         top.axvline(result.delta_c, color="C3", ls="--", lw=0.8, label=r"$\delta_c$")
     elif np.isfinite(result.delta_c):  # far off the data: named, not drawn
         top.plot([], [], " ", label=rf"$\delta_c$ = {result.delta_c:.3g} (off scale)")
+    for k, (label, value, se) in enumerate(edges):
+        top.axvspan(value - se, value + se, color=f"C{4 + k}", alpha=0.2, label=label)
     top.set_ylabel(r"$\rho$")
     top.set_title(_fit_label(result.fit), fontsize="x-small")
     top.legend(fontsize="small")
-    bottom.plot(delta[fl], result.fit.normalized_residuals, "o", ms=4)
+    bottom.plot(delta[fl], result.fit.normalized_residuals[: int(fl.sum())], "o", ms=4)
     bottom.set_xlabel(r"$\delta = |\sigma|/p$")
     return _save(fig, path)
 

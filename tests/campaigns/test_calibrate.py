@@ -14,10 +14,9 @@ import pytest
 
 from stickslip.analysis.calibration import FitResult, SlidingProfile
 from stickslip.campaigns import calibrate
+from stickslip.campaigns import calibration_fit as fitting
 from stickslip.cli.calibrate import add_subcommands
-from stickslip.continuum.order_parameter import bistability_edge
-from stickslip.continuum.parameters import ContinuumParameters
-from stickslip.core.calibration_file import CONSTANT_NAMES, read_calibration, read_constants
+from stickslip.core.calibration_file import read_calibration
 from stickslip.core.runformat import Profiles, Run, Series, read_run, write_run
 from stickslip.core.validation import ParameterError
 from stickslip.orchestrate.calibration import SlidingScene, StressCell
@@ -29,23 +28,27 @@ def parser() -> argparse.ArgumentParser:
     return top
 
 
-def test_the_default_campaign_is_the_stress_steps_and_nine_sliding_runs():
+def test_the_default_campaign_is_six_stress_cells_nine_sliding_runs_and_three_held_out():
     runs = calibrate.default_runs()
-    assert [r.name for r in runs][:4] == [
-        "uniform",
-        "sliding-m10-V0.1",
-        "sliding-m10-V0.3",
-        "sliding-m10-V1",
-    ]
-    assert len(runs) == 10
-    cell = runs[0].scene
-    assert isinstance(cell, StressCell) and cell.load == 20.0
-    top = int(np.argmax(cell.deltas))  # stepped up, then down
-    assert np.all(np.diff(cell.deltas[: top + 1]) > 0) and np.all(np.diff(cell.deltas[top:]) < 0)
-    sliding = [r.scene for r in runs[1:]]
+    names = [r.name for r in runs]
+    assert names[:3] == ["uniform-seed1-T15", "uniform-seed1-T30", "uniform-seed2-T15"]
+    assert len(runs) == 6 + 9 + 3
+    cells = [r.scene for r in runs[:6]]
+    assert all(isinstance(c, StressCell) and c.load == 20.0 for c in cells)
+    assert {(c.md.seed, c.step_time) for c in cells} == {
+        (s, t) for s in calibrate.CELL_SEEDS for t in calibrate.CELL_DWELLS
+    }
+    top = int(np.argmax(cells[0].deltas))  # stepped up, then down
+    deltas = cells[0].deltas
+    assert np.all(np.diff(deltas[: top + 1]) > 0) and np.all(np.diff(deltas[top:]) < 0)
+    sliding = [r.scene for r in runs[6:15]]
     assert all(isinstance(s, SlidingScene) for s in sliding)
     assert sorted({s.md.m for s in sliding}) == [10.0, 20.0, 40.0]
     assert sorted({s.V0 for s in sliding}) == [0.1, 0.3, 1.0]
+    held = [r for r in runs[15:]]
+    assert all(r.name.startswith(calibrate.GATE) for r in held)
+    assert {(r.scene.md.m, r.scene.V0) for r in held} == set(calibrate.GATE_PAIRS)
+    assert not {(s.md.m, s.V0) for s in sliding} & set(calibrate.GATE_PAIRS)
     cost = calibrate.estimated_cost(runs)
     assert cost == pytest.approx(sum(r.estimated_cost for r in runs)) and cost > 0
 
@@ -116,22 +119,22 @@ def _fit(value: float, error: float, chi2: float = 1.0) -> FitResult:
 
 
 def test_fits_are_pooled_by_inverse_variance_with_the_scatter_allowed_for():
-    mean, se, chi2, _ = calibrate._weighted_mean([1.0, 3.0], [1.0, 1.0])
+    mean, se, chi2, _ = fitting.weighted_mean([1.0, 3.0], [1.0, 1.0])
     assert mean == 2.0 and chi2 == 2.0 and se == pytest.approx(math.sqrt(0.5) * math.sqrt(2.0))
-    mean, se, chi2, _ = calibrate._weighted_mean([1.0, 1.1], [0.1, 1.0])
+    mean, se, chi2, _ = fitting.weighted_mean([1.0, 1.1], [0.1, 1.0])
     assert mean == pytest.approx((100 + 1.1) / 101) and se == pytest.approx(1 / math.sqrt(101))
-    one = calibrate._pooled("eps", "relaxation", [_fit(0.02, 0.005, 1.3)], ["r.h5"])
+    one = fitting.pooled("eps", "relaxation", [_fit(0.02, 0.005, 1.3)], ["r.h5"])
     assert (one.value, one.standard_error, one.reduced_chi2) == (0.02, 0.005, 1.3)
-    two = calibrate._pooled("eps", "relaxation", [_fit(0.02, 0.005), _fit(0.03, 0.005)], ["r"])
+    two = fitting.pooled("eps", "relaxation", [_fit(0.02, 0.005), _fit(0.03, 0.005)], ["r"])
     assert two.value == pytest.approx(0.025) and "weighted mean of 2 fits" in two.note
-    assert not calibrate._usable(_fit(0.02, 0.0), "eps")
+    assert not fitting.usable(_fit(0.02, 0.0), "eps")
 
 
 def test_bins_whose_rho_never_changed_end_a_profile():
     y = -np.arange(0.5, 6)
     sem = np.array([0.01, 0.02, 0.01, 0.0, 0.01, 0.0])
     prof = SlidingProfile(y, np.full(6, 0.9), sem, np.ones(6), np.ones(6), 5.0, 0.1, 20.0, 0.3)
-    cut = calibrate._leading_bins(prof)
+    cut = fitting.leading_bins(prof)
     assert cut.y.tolist() == y[:3].tolist() and cut.rho_sem.tolist() == [0.01, 0.02, 0.01]
 
 
@@ -142,7 +145,7 @@ def test_snapshots_with_an_empty_bin_are_left_out():
     run = Run(model="m", parameters={}, series=Series(*(np.zeros(2) for _ in range(6))))
     run.profiles = prof
     said = []
-    kept = calibrate._gapless("uniform", run, said.append)
+    kept = fitting.gapless("uniform", run, said.append)
     assert kept.profiles.t.tolist() == [0.0, 1.0, 3.0]
     assert said == ["uniform: 1 of 4 profiles have empty bins, left out"]
 
@@ -182,25 +185,32 @@ constant's standard errors."""
 
 @pytest.mark.skipif(not COMMITTED.exists(), reason="the committed calibration is not here")
 def test_the_committed_calibration_refits_from_its_runs_in_a_relative_folder(tmp_path, monkeypatch):
+    """From the campaign's record alone (no LAMMPS needed to find the runs), in a relative
+    folder, every calibration file the campaign committed is made again."""
     shutil.copytree(COMMITTED / "runs", tmp_path / "cal" / "runs")
+    shutil.copy(COMMITTED / calibrate.RECORD, tmp_path / "cal")
     monkeypatch.chdir(tmp_path)
-    paths = {run.name: calibrate.run_path(Path("cal"), run) for run in calibrate.default_runs()}
-    assert all(path.exists() for path in paths.values())
-    result = calibrate.fit_campaign(paths, "cal", say=lambda text: None)
-    refit = read_calibration(tmp_path / "cal" / "calibration.toml").constants
-    committed = read_calibration(COMMITTED / "calibration.toml").constants
-    # the same constants, each within a tenth of its standard error: rounding (another BLAS)
-    # may move a fit, but not by a part of its uncertainty that matters
-    assert set(refit) == set(committed)
-    for name, c in committed.items():
-        assert abs(refit[name].value - c.value) <= REFIT_TOLERANCE * c.standard_error, name
-    assert set(result.missing) == set(CONSTANT_NAMES) - set(committed)
-    sources = read_calibration(tmp_path / "cal" / "calibration.toml").constants["q"].runs
-    assert all(source.startswith("runs/") for source in sources)  # relative to the folder
-    edges = read_constants(result.edge_file)  # the same but A, now failing where the MD did
-    refit_values = read_constants(tmp_path / "cal" / "calibration.toml")
-    assert {k: v for k, v in edges.items() if k != "A"} == {
-        k: v for k, v in refit_values.items() if k != "A"
-    }
-    low, high = (0.38, 0.40)  # the MD solid's failure in data/calibration/runs
-    assert bistability_edge(ContinuumParameters(**edges)) == pytest.approx(0.5 * (low + high))
+    paths = calibrate.recorded_runs(Path("cal"))
+    assert paths and all(path.exists() for path in paths.values())
+    committed_files = sorted(COMMITTED.glob("calibration*.toml"))
+    assert committed_files
+    for path in committed_files:
+        committed = read_calibration(path)
+        result = fitting.fit_campaign(
+            paths, "cal", say=lambda text: None, tolerance=committed.sliding_tolerance
+        )
+        again = read_calibration(result.file)
+        assert result.file.name == path.name
+        # the same constants, each within a tenth of its standard error (or of its interval,
+        # on a bound): rounding (another BLAS) may move a fit, but not by a part of its
+        # uncertainty that matters
+        assert set(again.constants) == set(committed.constants)
+        for name, c in committed.constants.items():
+            width = c.standard_error if c.interval_95 is None else np.ptp(c.interval_95)
+            assert abs(again.constants[name].value - c.value) <= REFIT_TOLERANCE * width, name
+        assert set(again.undetermined) == set(committed.undetermined)
+        assert (again.gate is None) == (committed.gate is None)
+        if committed.gate is not None:
+            assert again.gate.passed == committed.gate.passed
+        sources = again.constants["q"].runs
+        assert all(source.startswith("runs/") for source in sources)  # relative to the folder

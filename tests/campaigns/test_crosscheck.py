@@ -5,6 +5,7 @@ standard errors, the sliding thresholds, and the table in the report."""
 import json
 import math
 
+import numpy as np
 import pytest
 
 from stickslip.analysis.crosscheck import html_table, markdown_table, rows_as_cells
@@ -12,6 +13,7 @@ from stickslip.campaigns import crosscheck
 from stickslip.cli import main
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.continuum.reduced import run_reduced
+from stickslip.core.calibration_file import CalibratedConstant, Calibration
 from stickslip.core.runformat import write_run
 from stickslip.core.sweeptable import COLUMNS, write_table
 
@@ -27,8 +29,12 @@ def _ensemble(folder, V0, seeds=(1, 2)):
 
 def test_each_model_is_set_against_the_md_in_combined_standard_errors(tmp_path):
     folder = _ensemble(tmp_path / "md", 0.03)
-    rows = crosscheck.crosscheck({(0.03, 2.7): folder}, {"calibrated": {"eps": 0.03}}, slips=4)
+    rows, joint = crosscheck.crosscheck(
+        {(0.03, 2.7): folder}, {"calibrated": {"eps": 0.03}}, slips=4
+    )
     assert [r["observable"] for r in rows] == list(crosscheck.OBSERVABLES)
+    assert [t["column"] for t in joint] == crosscheck.column_names({"calibrated": {}})[1:]
+    assert all(1 <= t["dof"] <= len(crosscheck.OBSERVABLES) and 0 <= t["p"] <= 1 for t in joint)
     for r in rows:
         md, pde = r["md"], r["pde (paper)"]
         assert md["n"] > 4  # both members' slips
@@ -54,6 +60,8 @@ def test_the_command_writes_the_table_the_report_shows(tmp_path):
                 f"0.03,2.7={folder}",
                 "--slips",
                 "3",
+                "--draws",
+                "30",
                 "--out",
                 str(out),
                 "--quiet",
@@ -64,7 +72,9 @@ def test_the_command_writes_the_table_the_report_shows(tmp_path):
     record = json.loads((out / "crosscheck.json").read_text())
     assert (out / "crosscheck.png").is_file() and record["md_runs"]
     table = markdown_table(record)
-    assert table.count("\n") == 1 + len(crosscheck.OBSERVABLES) + 1  # header, rows, threshold
+    # header and rule, the rows, the joint test, the threshold
+    assert table.count("\n") == 1 + len(crosscheck.OBSERVABLES) + 1 + 1
+    assert "joint test" in table and "T2 = " in table and record["draws"] == 30
     page = html_table(record)  # what stickslip report shows of a folder that holds it
     assert all(name in page for name in crosscheck.OBSERVABLES) and "z = " in page
     assert main(["report", str(out)]) == 0  # a cross-check folder alone, no figures
@@ -79,7 +89,7 @@ def test_each_calibration_has_its_columns_and_a_model_that_never_slips_shows_its
     folder = _ensemble(tmp_path / "md", 0.03)
     frozen = {"rho_star": 0.92, "delta_star": 0.28, "A": 1e-6}  # delta_c = 87: fails at t ~ 2e4
     calibrations = {"fit": frozen, "faster": {"eps": 0.03}}
-    rows = crosscheck.crosscheck({(0.03, 2.7): folder}, calibrations, slips=3, max_t_end=2000)
+    rows, _ = crosscheck.crosscheck({(0.03, 2.7): folder}, calibrations, slips=3, max_t_end=2000)
     record = {"rows": rows}
     names = crosscheck.column_names(calibrations)
     assert names == ["md", "pde (paper)", "pde (fit)", "reduced (fit)"] + [
@@ -133,6 +143,8 @@ def test_kept_continuum_runs_are_reused_and_a_changed_constant_runs_again(tmp_pa
     store = tmp_path / "models"
     first = crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store)
     assert len(list(store.glob("*.json"))) == 3  # pde (paper), pde (c), reduced (c)
+    drawn = crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store, draws=2)
+    assert len(list(store.glob("*.json"))) == 6  # each column's second seed
 
     def refused(*args):
         raise AssertionError("a kept run was run again")
@@ -140,6 +152,9 @@ def test_kept_continuum_runs_are_reused_and_a_changed_constant_runs_again(tmp_pa
     monkeypatch.setattr(crosscheck, "model_estimates", refused)
     again = crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store)
     assert json.dumps(again) == json.dumps(first)  # NaN-safe equality
+    assert json.dumps(
+        crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store, draws=2)
+    ) == json.dumps(drawn)
     with pytest.raises(AssertionError, match="run again"):
         crosscheck.crosscheck(scenes, {"c": {"eps": 0.031}}, slips=3, store=store)
 
@@ -163,3 +178,27 @@ def test_the_md_threshold_is_where_every_point_above_slides(tmp_path):
     assert (found["up"], found["down"]) == (0.631, 0.398)
     assert found["coexistence"] == (0.398, 0.631)
     assert crosscheck.md_sliding_threshold(tmp_path, 10.0) is None
+
+
+def test_a_calibrations_column_is_its_draws_mean_and_spread(tmp_path):
+    """With a covariance, each draw runs its own constants and noise seed: the column is the
+    draws' mean, its error their standard deviation, and the joint test takes their
+    covariance."""
+    scenes = {(0.03, 2.7): _ensemble(tmp_path / "md", 0.03, seeds=(1,))}
+    eps = CalibratedConstant("eps", 0.03, 0.003, "relaxation", 1.0, 0.01)
+    calibration = Calibration(
+        constants={"eps": eps}, covariance_names=("eps",), covariance=np.array([[0.003**2]])
+    )
+    draws = crosscheck.constant_draws(calibration, 6)
+    assert len({d["eps"] for d in draws}) == 6
+    assert np.std([d["eps"] for d in draws]) == pytest.approx(0.003, rel=0.8)
+    rows, joint = crosscheck.crosscheck(scenes, {"c": calibration}, slips=3, draws=6)
+    each = [
+        crosscheck.model_estimates("reduced", ContinuumParameters(V0=0.03, **d), 3, seed=k)
+        for k, d in enumerate(draws)
+    ]
+    period = rows[0]["reduced (c)"]
+    values = [e["period"].mean for e in each]
+    assert period["mean"] == pytest.approx(np.mean(values))
+    assert period["sem"] == pytest.approx(np.std(values, ddof=1)) and period["n"] == 6
+    assert {t["column"] for t in joint} == {"pde (paper)", "pde (c)", "reduced (c)"}
