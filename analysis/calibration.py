@@ -559,6 +559,30 @@ class FormComparison:
     verdict: str
 
 
+def fit_linear_branch(
+    delta: np.ndarray, rho: np.ndarray, rho_sem: np.ndarray, solid_rho: float = SOLID_RHO
+) -> FitResult:
+    """The fluid branch as a straight line, rho = rho_0 - slope delta (:func:`linear_rho`),
+    by weighted least squares over the fluid points (rho <= ``solid_rho``; errors:
+    :data:`COVARIANCE_RULE`): the measured branch as the roots variant of Eq. 2 takes it
+    (:mod:`stickslip.continuum.roots`).
+
+    Raises
+    ------
+    ParameterError
+        As :func:`fit_fluid_branch`, with at least three fluid points.
+    """
+    delta, rho, rho_sem, fluid = _fluid_points(delta, rho, rho_sem, solid_rho, 3)
+    d, r, e = delta[fluid], rho[fluid], rho_sem[fluid]
+    slope0 = -float(np.polyfit(d, r, 1)[0])
+    return _weighted_fit(
+        lambda x: (r - linear_rho(d, *x), e),
+        [float(r.mean() + slope0 * d.mean()), slope0],
+        FORMS["linear"][1],
+        ([-np.inf, -np.inf], [np.inf, np.inf]),
+    )
+
+
 def compare_forms(
     delta: np.ndarray, rho: np.ndarray, rho_sem: np.ndarray, solid_rho: float = SOLID_RHO
 ) -> FormComparison:
@@ -580,13 +604,7 @@ def compare_forms(
     delta, rho, rho_sem, fluid = _fluid_points(delta, rho, rho_sem, solid_rho, 6)
     d, r, e = delta[fluid], rho[fluid], rho_sem[fluid]
     fits = {"eq2": fit_fluid_branch(d, r, e, solid_rho).fit}
-    slope0 = -float(np.polyfit(d, r, 1)[0])
-    fits["linear"] = _weighted_fit(
-        lambda x: (r - linear_rho(d, *x), e),
-        [float(r.mean() + slope0 * d.mean()), slope0],
-        FORMS["linear"][1],
-        ([-np.inf, -np.inf], [np.inf, np.inf]),
-    )
+    fits["linear"] = fit_linear_branch(d, r, e, solid_rho)
     span = float(d.max() - d.min())
     starts = []
     for delta_0 in (d.min() - 0.5 * span, d.min() - 0.1 * span, d.min() - 0.01 * span):

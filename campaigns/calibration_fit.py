@@ -43,9 +43,10 @@ from scipy.stats import chi2 as chi2_distribution
 from stickslip.analysis import calibration as fits
 from stickslip.analysis import cell
 from stickslip.analysis.figures import calibration as figures
+from stickslip.campaigns import registry
 from stickslip.campaigns.calibrate import GATE
-from stickslip.continuum.parameters import ContinuumParameters
-from stickslip.continuum.sliding import SlidingSolveError, steady_sliding
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.sliding import SlidingSolveError
 from stickslip.core.calibration_file import (
     CalibratedConstant,
     Gate,
@@ -53,6 +54,7 @@ from stickslip.core.calibration_file import (
     write_calibration,
 )
 from stickslip.core.mobilisation import TOLERANCES
+from stickslip.core.paper import NOISE_RATE
 from stickslip.core.runformat import Profiles, Run, read_run
 from stickslip.core.validation import ParameterError
 from stickslip.orchestrate.calibration import SLIDING_MODEL, STRESS_MODEL
@@ -91,7 +93,7 @@ class Calibration:
     covariance: dict[tuple[str, ...], np.ndarray] = field(default_factory=dict)
     figures: list[Path] = field(default_factory=list)
     missing: dict[str, str] = field(default_factory=dict)
-    gate: Gate | None = None
+    gates: dict[str, Gate] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     file: Path | None = None
     tolerance: float = TOLERANCES[0]
@@ -292,7 +294,11 @@ def fit_campaign(
         _fit_eps({n: runs[n] for n in cells}, cells, sources, fluid, figs, out)
     values = {c.name: c.value for c in out.constants}
     if {"rho_star", "delta_star", "A", "mu_f", "q"} <= set(values):
-        out.gate = gate(out, profiles, depths, sources, say)
+        derived = {c.name for c in out.derived}
+        for model, solver in GATED.items():
+            wanted = set(registry.ROOTS_TERM) & registry.get(solver).option_names
+            if wanted <= derived:
+                out.gates[model] = gate(out, model, profiles, depths, sources, say)
     if out.constants:
         out.file = write_calibration(
             folder / file_name,
@@ -300,7 +306,7 @@ def fit_campaign(
             out.derived,
             covariance=out.covariance_matrix(),
             undetermined=out.missing,
-            gate=out.gate,
+            gates=out.gates,
             sliding_tolerance=tolerance,
         )
     return out
@@ -354,7 +360,7 @@ def _fit_fluid(cells: dict[str, CellSteps], sources, figs, out: Calibration, say
             f"the measured edges are data); {between}",
         )
     )
-    for name, edge in (("failure_edge", failure), ("refreeze_edge", refreeze)):
+    for name, edge in (("yield_edge", failure), ("freeze_edge", refreeze)):
         if edge is not None:
             out.derived.append(
                 _derived(
@@ -364,7 +370,25 @@ def _fit_fluid(cells: dict[str, CellSteps], sources, figs, out: Calibration, say
                     result.fit,
                     [sources[c] for c in edge.cells],
                     "measured, pooled over cells (mean of the brackets' midpoints; error from "
-                    f"their spread and width): brackets {list(edge.brackets)}",
+                    f"their spread and width): brackets {list(edge.brackets)}; the roots "
+                    "variant's edge",
+                )
+            )
+    try:
+        line = fits.fit_linear_branch(points.delta, points.rho, points.rho_sem)
+    except FIT_ERRORS as err:
+        out.notes.append(f"no linear fluid branch for the roots variant ({reason(err)})")
+    else:
+        for name, key in (("fluid_rho0", "rho_0"), ("fluid_slope", "slope")):
+            out.derived.append(
+                _derived(
+                    name,
+                    line.values[key],
+                    line.standard_errors[key],
+                    line,
+                    used,
+                    "the fluid branch as a line, rho_1 = fluid_rho0 - fluid_slope delta (the "
+                    "roots variant's)",
                 )
             )
     measured = [
@@ -586,24 +610,36 @@ class GateRow:
     held_out: bool
 
 
-def model_stress_ratio(constants: dict, m: float, V0: float, Ly: float) -> float:
-    """The continuum's steady-sliding |sigma|/m at plate mass ``m`` and speed ``V0`` over a
-    layer ``Ly`` deep (nan where no steady state is found)."""
+GATED = {"pde": "sliding", "pde-roots": "pde-roots"}
+"""The models the gate holds against the MD: each name (as the cross-check's columns call
+it) and the registered model whose steady state it is."""
+
+
+def model_stress_ratio(
+    model: str, constants: dict, settings: dict, m: float, V0: float, Ly: float
+) -> float:
+    """A registered model's steady-sliding |sigma|/m (its ``steady_state``) at plate mass
+    ``m`` and speed ``V0`` over a layer ``Ly`` deep (nan where it finds none)."""
+    entry = registry.get(model)
     try:
         p = ContinuumParameters(**constants, m=m, V0=V0, Ly=Ly)
         with np.errstate(all="ignore"):
-            return float(steady_sliding(p).stress_ratio)
+            state = entry.steady_state(p, Noise(rate=NOISE_RATE), entry.settings(settings))
     except (SlidingSolveError, ParameterError, FloatingPointError):
         return math.nan
+    return math.nan if state is None else float(state["Delta"] * p.kappa / m)
 
 
-def gate_rows(constants: dict, draws: list[dict], profiles, depths) -> list[GateRow]:
+def gate_rows(
+    model: str, constants: dict, settings: dict, draws: list[dict], profiles, depths
+) -> list[GateRow]:
     """Every sliding run against the model at its (m, V0): the model at the constants, its
     spread over ``draws`` of them."""
     rows = []
     for name, prof in profiles.items():
-        model = model_stress_ratio(constants, prof.m, prof.V0, depths[name])
-        spread = [model_stress_ratio(d, prof.m, prof.V0, depths[name]) for d in draws]
+        args = (prof.m, prof.V0, depths[name])
+        model_value = model_stress_ratio(model, constants, settings, *args)
+        spread = [model_stress_ratio(model, d, settings, *args) for d in draws]
         finite = [x for x in spread if math.isfinite(x)]
         rows.append(
             GateRow(
@@ -612,7 +648,7 @@ def gate_rows(constants: dict, draws: list[dict], profiles, depths) -> list[Gate
                 prof.V0,
                 prof.sigma / prof.m,
                 prof.sigma_sem / prof.m,
-                model,
+                model_value,
                 float(np.std(finite, ddof=1)) if len(finite) > 1 else math.nan,
                 name.startswith(GATE),
             )
@@ -628,15 +664,17 @@ def _valid(constants: dict) -> bool:
     return True
 
 
-def gate(out: Calibration, profiles, depths, sources, say) -> Gate:
-    """The calibrated continuum's steady sliding against every sliding run (module
-    docstring): passed when the rms of sigma/m over all runs and over the held-out ones
-    are both at most :data:`GATE_RMS`."""
+def gate(out: Calibration, model: str, profiles, depths, sources, say) -> Gate:
+    """The calibrated continuum's steady sliding (``model``, of :data:`GATED`) against every
+    sliding run (module docstring): passed when the rms of sigma/m over all runs and over
+    the held-out ones are both at most :data:`GATE_RMS`."""
     constants = {c.name: c.value for c in out.constants}
+    entry = registry.get(GATED[model])
+    settings = {c.name: c.value for c in out.derived if c.name in entry.option_names}
     names = out.covariance_matrix()
     bounded = {c.name: c.interval_95 for c in out.constants if c.interval_95 is not None}
     draws = draw_constants(constants, names, bounded, GATE_DRAWS, seed=1, accept=_valid)
-    rows = gate_rows(constants, draws, profiles, depths)
+    rows = gate_rows(GATED[model], constants, settings, draws, profiles, depths)
     diff = np.array([r.model - r.md for r in rows])
     err = np.array(
         [math.hypot(r.md_sem, r.model_sd if math.isfinite(r.model_sd) else 0.0) for r in rows]
@@ -655,7 +693,7 @@ def gate(out: Calibration, profiles, depths, sources, say) -> Gate:
         f"{rms_held:.3g} over the {int(held.sum())} held out; the line: both at most "
         f"{GATE_RMS:g}; model errors from {GATE_DRAWS} draws of the constants; {table}"
     )
-    say(f"gate {'passed' if passed else 'FAILED'}: {note.split('; ')[0]}")
+    say(f"gate of {model} {'passed' if passed else 'FAILED'}: {note.split('; ')[0]}")
     return Gate(
         passed=passed,
         rms=rms_all,
@@ -683,6 +721,5 @@ def print_constants(result: Calibration, stream=sys.stdout) -> None:
         stream.write(f"{name:<14} not determined: {why}\n")
     for line in result.notes:
         stream.write(f"{line}\n")
-    if result.gate is not None:
-        verdict = "passed" if result.gate.passed else "FAILED"
-        stream.write(f"gate {verdict}: {result.gate.note}\n")
+    for model, g in result.gates.items():
+        stream.write(f"gate of {model} {'passed' if g.passed else 'FAILED'}: {g.note}\n")

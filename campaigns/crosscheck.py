@@ -49,8 +49,13 @@ from stickslip.core.validation import ParameterError
 
 OBSERVABLES = CROSSCHECK
 """The statistics of the table, in its order (:mod:`stickslip.analysis.observables`)."""
-CALIBRATED_MODELS = ("pde", "reduced")
-"""The models run with each calibration, as columns "MODEL (LABEL)"."""
+CALIBRATED_MODELS = ("pde", "reduced", "pde-roots")
+"""The models run with each calibration, as columns "MODEL (LABEL)"; a model whose settings
+a calibration holds (the roots variant's fluid branch and edges, derived quantities of the
+file) runs with them, drawn from their errors with the constants; one whose settings it does
+not hold (other than Eq. 2's own PDE and reduced model) has no column."""
+EQ2_MODELS = ("pde", "reduced")
+"""The models of Eq. 2's own form, which every calibration runs."""
 DRAWS = 30
 """Continuum runs per model column (constants and noise seed drawn for each)."""
 
@@ -118,9 +123,10 @@ def model_estimates(
     slips: int = 8,
     max_t_end: float = MAX_MODEL_T_END,
     seed: int = 0,
+    settings: dict | None = None,
 ) -> dict[str, Estimate]:
     """A continuum model's statistics over ``slips`` slips after the first (from rest, the
-    paper's noise rate, drawn with ``seed``).
+    paper's noise rate, drawn with ``seed``; the model's ``settings`` over its defaults).
 
     The run lasts :func:`stick_slip_t_end` for ``2 slips`` (its period estimate, from the
     paper's constants, runs short at large V0); where that held fewer than ``slips + 1``
@@ -131,7 +137,7 @@ def model_estimates(
     entry = registry.get(model)
     t_end = stick_slip_t_end(p, 2 * slips)
     while True:
-        run = entry.run(p, Noise(rate=NOISE_RATE), entry.settings(), t_end=t_end, seed=seed)
+        run = entry.run(p, Noise(rate=NOISE_RATE), entry.settings(settings), t_end=t_end, seed=seed)
         events = detect_slips(run)
         if len(events) > slips or t_end >= max_t_end:
             return _estimates([run])
@@ -174,11 +180,23 @@ def md_sliding_threshold(sweep_folder: Path, kappa: float = 2.7) -> dict | None:
 
 def column_names(calibrations: Mapping | None) -> list[str]:
     """The table's columns: the MD, the PDE with the paper's constants, then per calibration
-    label each of :data:`CALIBRATED_MODELS`."""
+    label each of :data:`CALIBRATED_MODELS` it runs."""
     names = ["md", "pde (paper)"]
-    for label in calibrations or {}:
-        names += [f"{model} ({label})" for model in CALIBRATED_MODELS]
+    for label, calibration in (calibrations or {}).items():
+        names += [
+            column_label(model, label, calibration)
+            for model in CALIBRATED_MODELS
+            if model in EQ2_MODELS or settings_draws(calibration, model, 0) is not None
+        ]
     return names
+
+
+def column_label(model: str, label: str, calibration) -> str:
+    """ "MODEL (LABEL)", with ", gate failed" where the calibration's gate of that model
+    failed (every table that shows the column says so)."""
+    gates = calibration.gates if isinstance(calibration, Calibration) else {}
+    failed = model in gates and not gates[model].passed
+    return f"{model} ({label}{', gate failed' if failed else ''})"
 
 
 def constants_of(calibration: Calibration | Mapping[str, float]) -> dict[str, float]:
@@ -209,6 +227,25 @@ def constant_draws(calibration: Calibration | Mapping[str, float], n: int) -> li
     return draw_constants(values, covariance, bounded, n, seed=1, accept=_valid)
 
 
+def settings_draws(calibration, model: str, n: int) -> list[dict] | None:
+    """The model's settings that the calibration holds (derived quantities named as its
+    options), ``n`` times drawn from their errors, independently (their values for ``n =
+    0``); None where it holds none of them, or for a plain mapping of constants."""
+    if not isinstance(calibration, Calibration):
+        return None
+    options = registry.get(model).option_names
+    held = {name: c for name, c in calibration.derived.items() if name in options}
+    if not held:
+        return None
+    if n == 0:
+        return [{name: c.value for name, c in held.items()}]
+    rng = np.random.default_rng(2)
+    return [
+        {name: float(rng.normal(c.value, c.standard_error)) for name, c in held.items()}
+        for _ in range(n)
+    ]
+
+
 def crosscheck(
     md_folders: Mapping[tuple[float, float], Path],
     calibrations: Mapping[str, Calibration | Mapping[str, float]] | None = None,
@@ -234,19 +271,23 @@ def crosscheck(
     columns = {scene: {"md": _estimates(runs)} for scene, runs in scenes_md.items()}
     sets = {"paper": [{}] * max(draws, 1)}
     sets.update({label: constant_draws(c, draws) for label, c in (calibrations or {}).items()})
-    runs = {}  # (scene, column, draw): (model, parameters, seed)
+    runs = {}  # (scene, column, draw): (model, parameters, seed, settings)
     order = {}
     for V0, kappa in md_folders:
         paper = ContinuumParameters(V0=V0, kappa=kappa)
         order[V0, kappa] = ["pde (paper)"]
         for k, constants in enumerate(sets["paper"]):
-            runs[(V0, kappa), "pde (paper)", k] = ("pde", paper.replace(**constants), k)
-        for label in calibrations or {}:
+            runs[(V0, kappa), "pde (paper)", k] = ("pde", paper.replace(**constants), k, None)
+        for label, calibration in (calibrations or {}).items():
             for model in CALIBRATED_MODELS:
-                column = f"{model} ({label})"
+                settings = settings_draws(calibration, model, draws)
+                if model not in EQ2_MODELS and settings is None:
+                    continue
+                column = column_label(model, label, calibration)
                 order[V0, kappa].append(column)
                 for k, constants in enumerate(sets[label]):
-                    runs[(V0, kappa), column, k] = (model, paper.replace(**constants), k)
+                    own = None if settings is None else settings[k]
+                    runs[(V0, kappa), column, k] = (model, paper.replace(**constants), k, own)
     found = _model_runs(runs, slips, max_t_end, jobs, store, say)
     per_column = {}
     for (scene, column, _), estimates in found.items():
@@ -306,13 +347,13 @@ def _model_runs(runs: dict, slips: int, max_t_end: float, jobs: int, store, say)
 
     todo = {key: run for key, run in runs.items() if key not in done}
     if jobs <= 1:
-        for key, (model, p, seed) in todo.items():
-            finished(key, model_estimates(model, p, slips, max_t_end, seed))
+        for key, (model, p, seed, settings) in todo.items():
+            finished(key, model_estimates(model, p, slips, max_t_end, seed, settings))
     elif todo:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = {
-                pool.submit(model_estimates, model, p, slips, max_t_end, seed): key
-                for key, (model, p, seed) in todo.items()
+                pool.submit(model_estimates, model, p, slips, max_t_end, seed, settings): key
+                for key, (model, p, seed, settings) in todo.items()
             }
             for future in as_completed(futures):
                 finished(futures[future], future.result())
@@ -320,14 +361,20 @@ def _model_runs(runs: dict, slips: int, max_t_end: float, jobs: int, store, say)
 
 
 def _stored_path(
-    store, model: str, p: ContinuumParameters, seed: int, slips: int, max_t_end: float
+    store,
+    model: str,
+    p: ContinuumParameters,
+    seed: int,
+    settings: dict | None,
+    slips: int,
+    max_t_end: float,
 ):
     if store is None:
         return None
     determined_by = {
         "model": model,
         "physics": p.as_dict(),
-        "settings": registry.get(model).settings(),
+        "settings": registry.get(model).settings(settings),
         "noise_rate": NOISE_RATE,
         "slips": slips,
         "max_t_end": max_t_end,
@@ -346,26 +393,29 @@ def _read_estimates(path: Path) -> dict[str, Estimate]:
     return {n: Estimate(**e) for n, e in json.loads(path.read_text()).items()}
 
 
-def model_sliding_threshold(model: str, p: ContinuumParameters) -> float:
-    """The V0 above which a continuum model slides steadily: for the PDE the linear
-    stability threshold of its steady sliding (:func:`stickslip.continuum.sliding.
-    stability_threshold`), for the reduced model the lowest V0 of a log-spaced scan (24
-    points in [0.01, 1], each from rest) at which it slides; nan if neither end of the
-    range decides."""
+def model_sliding_threshold(
+    model: str, p: ContinuumParameters, settings: dict | None = None
+) -> float:
+    """The V0 above which a continuum model slides steadily: the model's own threshold where
+    the registry has one (the linear stability of its steady sliding), else the lowest V0 of
+    a log-spaced scan (24 points in [0.01, 1], each from rest) at which it slides; nan if
+    neither end of the range decides."""
     from stickslip.analysis.slips import slip_statistics
     from stickslip.campaigns.sweep import point_duration
-    from stickslip.continuum.sliding import SlidingSolveError, stability_threshold
+    from stickslip.continuum.sliding import SlidingSolveError
 
-    if model == "pde":
+    entry = registry.get(model)
+    if entry.sliding_threshold is not None:
         try:
             with np.errstate(all="ignore"):  # a failing Newton iteration says so itself
-                return stability_threshold(p)
+                return entry.sliding_threshold(p, entry.settings(settings))
         except (ValueError, SlidingSolveError):  # no sign change, or no steady state found
             return math.nan
-    entry = registry.get(model)
     for V0 in np.geomspace(0.01, 1.0, 24):
         q = p.replace(V0=float(V0))
-        run = entry.run(q, Noise(rate=NOISE_RATE), entry.settings(), t_end=point_duration(q))
+        run = entry.run(
+            q, Noise(rate=NOISE_RATE), entry.settings(settings), t_end=point_duration(q)
+        )
         if slip_statistics(run)["regime"] in SLIDING_REGIMES:
             return float(V0)
     return math.nan
@@ -384,7 +434,12 @@ def thresholds(
     for label, calibration in (calibrations or {}).items():
         p = paper.replace(**constants_of(calibration))
         for model in CALIBRATED_MODELS:
-            out[f"{model} ({label})"] = model_sliding_threshold(model, p)
+            settings = settings_draws(calibration, model, 0)
+            if model in EQ2_MODELS or settings is not None:
+                own = None if settings is None else settings[0]
+                out[column_label(model, label, calibration)] = model_sliding_threshold(
+                    model, p, own
+                )
     return out
 
 

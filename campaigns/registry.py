@@ -18,7 +18,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from stickslip.continuum import pde, reduced, saddle_node, sliding
+from stickslip.analysis.observables import GRAINS, SLIDING, STICK_SLIP
+from stickslip.continuum import pde, reduced, roots, saddle_node, sliding
 from stickslip.continuum.order_parameter import DEFAULT_DY
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.continuum.reduced_steps import DEFAULT_ORDER
@@ -27,13 +28,6 @@ from stickslip.core.runformat import Run, read_run
 from stickslip.core.validation import ParameterError
 from stickslip.orchestrate import launch
 from stickslip.orchestrate.parameters import MDParameters
-
-STICK_SLIP = "stick-slip"
-"""Statistics of the slip events: period, slip duration, onset stress, drops, V_m."""
-SLIDING = "sliding"
-"""The steady-sliding state and its stress."""
-GRAINS = "grains"
-"""Questions about the grains themselves: dilation, the distribution of slip sizes."""
 
 
 @dataclass(frozen=True)
@@ -79,6 +73,9 @@ class Model:
         The noise is drawn per time step (the paper's xi per step then fixes the step).
     separate_process : bool
         Each run is a process of its own (LAMMPS: contact history), continued from its file.
+    sliding_threshold : callable or None
+        ``sliding_threshold(p, settings)`` -> the V0 above which its steady sliding is
+        linearly stable, without time runs (None: found from time runs, where needed).
     """
 
     name: str
@@ -91,6 +88,7 @@ class Model:
     sliding_start: str | None = None
     noise_per_step: bool = False
     separate_process: bool = False
+    sliding_threshold: Callable[[ContinuumParameters, dict], float] | None = None
     option_names: frozenset[str] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -219,6 +217,23 @@ def _front_sliding_state(p: ContinuumParameters, noise: Noise, settings: dict) -
     return reduced.ReducedFrontModel(p, noise.rate, settings["xi_c"]).sliding_state()
 
 
+ROOTS_TERM = ("fluid_rho0", "fluid_slope", "freeze_edge", "yield_edge")
+"""The settings of the roots variant's local term (:mod:`stickslip.continuum.roots`)."""
+
+
+def _roots_term(settings: dict) -> dict:
+    return {name: settings[name] for name in ROOTS_TERM}
+
+
+def _roots_sliding_state(p: ContinuumParameters, noise: Noise, settings: dict) -> dict | None:
+    """The roots variant's steady sliding from the direct solver (None where none)."""
+    try:
+        s = roots.roots_sliding(p, settings["dy"], **_roots_term(settings))
+    except sliding.SlidingSolveError:
+        return None
+    return {"rho": s.rho, "Delta": -s.sigma / p.kappa, "V": p.V0}
+
+
 RTOL = Option("rtol", float, None, "adaptive steps: relative local error (default: the model's)")
 DT = Option("dt", float, None, "fixed time step [sqrt(d_p/g)] (default: adaptive)")
 DY = Option("dy", float, DEFAULT_DY, "grid spacing of Eq. 2 [d_p]")
@@ -254,6 +269,7 @@ register(
         options=(RTOL, DT, DY, PROFILE_INTERVAL),
         sliding_start="sliding",
         noise_per_step=True,
+        sliding_threshold=lambda p, settings: sliding.stability_threshold(p, dy=settings["dy"]),
     )
 )
 register(
@@ -292,5 +308,28 @@ register(
             Option("solid_shift", float, saddle_node.SOLID_SHIFT, "beta: f(1) = beta"),
         ),
         noise_per_step=True,
+    )
+)
+register(
+    Model(
+        name=roots.MODEL,
+        summary="Eqs. 1-6 with Eq. 2 written by its measured roots (fluid branch, edges)",
+        parameters=ContinuumParameters,
+        answers=frozenset({STICK_SLIP, SLIDING}),
+        run=_in_process(roots.run_pde_roots, pde.DEFAULT_CONTROL),
+        options=(
+            RTOL,
+            DT,
+            DY,
+            PROFILE_INTERVAL,
+            Option("fluid_rho0", float, roots.FLUID_RHO0, "fluid branch rho_1 = rho0 - s delta"),
+            Option("fluid_slope", float, roots.FLUID_SLOPE, "its slope s"),
+            Option("freeze_edge", float, roots.FREEZE_EDGE, "where the fluid freezes (delta)"),
+            Option("yield_edge", float, roots.YIELD_EDGE, "where the solid fails (delta)"),
+        ),
+        steady_state=_roots_sliding_state,
+        sliding_start=roots.MODEL,
+        noise_per_step=True,
+        sliding_threshold=lambda p, settings: roots.roots_threshold(p, **_roots_term(settings)),
     )
 )

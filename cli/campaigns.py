@@ -228,10 +228,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     files = ({"calibrated": args.params} if args.params else {}) | _variant_files(args.variant)
     calibrations, sources = {}, {}
     for label, path in files.items():
-        calibration = read_calibration(path)
-        if calibration.gate is not None and not calibration.gate.passed:
-            label = f"{label}, gate failed"  # every table that shows it says so
-        calibrations[label], sources[label] = calibration, path
+        calibrations[label], sources[label] = read_calibration(path), path
     say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
     jobs = args.jobs or os.cpu_count() or 1
     store = Path(args.out) / "models"
@@ -260,7 +257,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
                 "file": sources[label],
                 "constants": crosscheck.constants_of(c),
                 "sliding_tolerance": c.sliding_tolerance,
-                "gate": None if c.gate is None else {"passed": c.gate.passed, "rms": c.gate.rms},
+                "gates": {m: {"passed": g.passed, "rms": g.rms} for m, g in c.gates.items()},
             }
             for label, c in calibrations.items()
         },

@@ -31,7 +31,7 @@ import numpy as np
 from scipy.linalg import eigvals
 from scipy.linalg.lapack import dgtsv
 
-from stickslip.continuum.order_parameter import DEFAULT_DY, DepthGrid, reaction_with_derivatives
+from stickslip.continuum.order_parameter import DEFAULT_DY, EQ2, DepthGrid, Reaction
 from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.continuum.plate import (
     fluidity_integral,
@@ -75,13 +75,14 @@ def _newton(
     rho_old: np.ndarray,
     tol: float = 1e-12,
     max_iter: int = 50,
+    reaction: Reaction = EQ2,
 ):
     """Newton on  eps (rho - rho_old) inv_dt = D rho'' - f,  sigma I + mu_f V0 = 0."""
     lower, diag, upper = grid.laplacian_bands()
     inv_p = 1.0 / (p.m - grid.y)
     rho = rho.copy()
     for _ in range(max_iter):
-        f, f_rho, f_delta = reaction_with_derivatives(rho, -sigma * inv_p, p)
+        f, f_rho, f_delta = reaction.with_derivatives(rho, -sigma * inv_p, p)
         r_rho = p.D * grid.laplacian(rho) - f - p.eps * inv_dt * (rho - rho_old)
         I = fluidity_integral(rho, grid, p.q)
         r_c = sigma * I + p.mu_f * p.V0
@@ -112,17 +113,23 @@ def _newton(
 
 
 def steady_sliding(
-    p: ContinuumParameters, dy: float = DEFAULT_DY, guess: SteadySliding | None = None
+    p: ContinuumParameters,
+    dy: float = DEFAULT_DY,
+    guess: SteadySliding | None = None,
+    reaction: Reaction = EQ2,
 ) -> SteadySliding:
     """The stationary sliding state at V0 (pseudo-time continuation, then Newton).
 
-    ``guess`` (e.g. the state at a nearby V0) skips the pseudo-time stage.
+    ``guess`` (e.g. the state at a nearby V0) skips the pseudo-time stage; ``reaction`` is
+    the local term of the order-parameter equation (default: Eq. 2's).
     """
     raise_problems([positive("V0", p.V0)])
     grid = DepthGrid.uniform(p.Ly, dy)
     if guess is not None and guess.y.size == grid.size:
         try:
-            rho, sigma = _newton(p, grid, guess.rho, guess.sigma, 0.0, guess.rho)
+            rho, sigma = _newton(
+                p, grid, guess.rho, guess.sigma, 0.0, guess.rho, reaction=reaction
+            )
             return _package(p, grid, rho, sigma)
         except SlidingSolveError:
             pass
@@ -132,11 +139,13 @@ def steady_sliding(
     sigma = -p.mu_f * p.V0 / fluidity_integral(rho, grid, p.q)
     dt = 1e-2
     for k in range(200):
-        rho, sigma = _newton(p, grid, rho, sigma, 1.0 / dt, rho)
+        rho, sigma = _newton(p, grid, rho, sigma, 1.0 / dt, rho, reaction=reaction)
         dt *= 1.5
         if k % 5 == 4:
             try:
-                rho_s, sigma_s = _newton(p, grid, rho, sigma, 0.0, rho, max_iter=30)
+                rho_s, sigma_s = _newton(
+                    p, grid, rho, sigma, 0.0, rho, max_iter=30, reaction=reaction
+                )
                 return _package(p, grid, rho_s, sigma_s)
             except SlidingSolveError:
                 pass
@@ -148,13 +157,15 @@ def _package(p, grid, rho, sigma) -> SteadySliding:
     return SteadySliding(y=grid.y, rho=rho, v=v, sigma=float(sigma), stress_ratio=-sigma / p.m)
 
 
-def slip_mode_jacobian(p: ContinuumParameters, state: SteadySliding) -> np.ndarray:
+def slip_mode_jacobian(
+    p: ContinuumParameters, state: SteadySliding, reaction: Reaction = EQ2
+) -> np.ndarray:
     """Jacobian of (rho, Delta, V) -> time derivatives of the slip-mode system at ``state``."""
     grid = DepthGrid.uniform(p.Ly, float(-state.y[1]))
     n = grid.size
     inv_p = 1.0 / (p.m - grid.y)
     sigma, V = state.sigma, p.V0
-    _, f_rho, f_delta = reaction_with_derivatives(state.rho, -sigma * inv_p, p)
+    _, f_rho, f_delta = reaction.with_derivatives(state.rho, -sigma * inv_p, p)
     I = fluidity_integral(state.rho, grid, p.q)
     dsigma_drho = -sigma / I * fluidity_integral_gradient(state.rho, grid, p.q)
     dsigma_dV = sigma / V
@@ -173,9 +184,11 @@ def slip_mode_jacobian(p: ContinuumParameters, state: SteadySliding) -> np.ndarr
     return J
 
 
-def leading_eigenvalue(p: ContinuumParameters, state: SteadySliding) -> complex:
+def leading_eigenvalue(
+    p: ContinuumParameters, state: SteadySliding, reaction: Reaction = EQ2
+) -> complex:
     """The eigenvalue of the slip-mode Jacobian with the largest real part."""
-    w = eigvals(slip_mode_jacobian(p, state))
+    w = eigvals(slip_mode_jacobian(p, state, reaction))
     return complex(w[np.argmax(w.real)])
 
 
@@ -185,6 +198,7 @@ def stability_threshold(
     V0_high: float = 1.0,
     dy: float = DEFAULT_DY,
     rtol: float = 1e-4,
+    reaction: Reaction = EQ2,
 ) -> float:
     """The V0 above which steady sliding is linearly stable (bisection in log V0).
 
@@ -193,8 +207,8 @@ def stability_threshold(
 
     def growth(V0: float, guess=None):
         q = p.replace(V0=V0)
-        state = steady_sliding(q, dy, guess)
-        return leading_eigenvalue(q, state).real, state
+        state = steady_sliding(q, dy, guess, reaction)
+        return leading_eigenvalue(q, state, reaction).real, state
 
     g_lo, s_lo = growth(V0_low)
     g_hi, s_hi = growth(V0_high)

@@ -33,7 +33,7 @@ Layout (schema version 2; version 1 is the same without ``sliding_tolerance``,
     names = ["rho_star", "delta_star", "A", "mu_f", "q"]
     matrix = [[...], ...]           # symmetric, positive definite, in the order of names
 
-    [gate]                          # optional: the steady-sliding check against held-out MD
+    [gate.pde]                      # optional, per model: its steady sliding against the MD
     passed = true
     rms = 0.03                      # of sigma/m, over the runs
     chi2 = 12.0                     # sum of squared normalised differences ...
@@ -137,8 +137,9 @@ class Gate:
 class Calibration:
     """A calibration file's content: constants, derived quantities and provenance; the
     constants' covariance (``covariance_names``, ``covariance``: None in version 1 files),
-    the constants the data left undetermined (name -> reason), the gate, and the sliding
-    tolerance of the rho the constants were fitted to."""
+    the constants the data left undetermined (name -> reason), the gate of each model run
+    with them (model name -> :class:`Gate`), and the sliding tolerance of the rho the
+    constants were fitted to."""
 
     constants: dict[str, CalibratedConstant]
     derived: dict[str, CalibratedConstant] = field(default_factory=dict)
@@ -146,7 +147,7 @@ class Calibration:
     covariance_names: tuple[str, ...] = ()
     covariance: np.ndarray | None = None
     undetermined: dict[str, str] = field(default_factory=dict)
-    gate: Gate | None = None
+    gates: dict[str, Gate] = field(default_factory=dict)
     sliding_tolerance: float = 1e-9
 
 
@@ -215,7 +216,7 @@ def calibration_text(
     *,
     covariance: tuple[tuple[str, ...], np.ndarray] | None = None,
     undetermined: dict[str, str] | None = None,
-    gate: Gate | None = None,
+    gates: dict[str, Gate] | None = None,
     sliding_tolerance: float = 1e-9,
 ) -> str:
     """The TOML text of a calibration file (see the module docstring for the layout).
@@ -285,9 +286,9 @@ def calibration_text(
             f"matrix = [\n{rows},\n]",
             "",
         ]
-    if gate is not None:
+    for model, gate in (gates or {}).items():
         lines += [
-            "[gate]",
+            f"[gate.{model}]",
             f"passed = {'true' if gate.passed else 'false'}",
             f"rms = {_number(gate.rms)}",
             f"chi2 = {_number(gate.chi2)}",
@@ -315,7 +316,7 @@ def write_calibration(
 ) -> Path:
     """Write a calibration file atomically, stamped with version, commit and time;
     ``extra``: the keyword arguments of :func:`calibration_text` (covariance, undetermined,
-    gate, sliding_tolerance).
+    gates, sliding_tolerance).
 
     Raises
     ------
@@ -412,11 +413,10 @@ def read_calibration(path: str | os.PathLike) -> Calibration:
             problem = "covariance names constants the file does not hold"
         if problem:
             raise ParameterError([f"{path}: {problem}"])
-    gate = None
-    if tables["gate"]:
-        g = tables["gate"]
+    gates = {}
+    for model, g in tables["gate"].items():
         try:
-            gate = Gate(
+            gates[model] = Gate(
                 passed=bool(g["passed"]),
                 rms=float(g["rms"]),
                 chi2=float(g["chi2"]),
@@ -425,7 +425,7 @@ def read_calibration(path: str | os.PathLike) -> Calibration:
                 note=str(g.get("note", "")),
             )
         except (KeyError, TypeError, ValueError) as err:
-            raise ParameterError([f"{path}: gate is incomplete ({err})"]) from None
+            raise ParameterError([f"{path}: gate.{model} is incomplete ({err})"]) from None
     return Calibration(
         constants=constants,
         derived={n: _constant(path, "derived", n, e) for n, e in tables["derived"].items()},
@@ -433,7 +433,7 @@ def read_calibration(path: str | os.PathLike) -> Calibration:
         covariance_names=names,
         covariance=matrix,
         undetermined={n: str(e.get("reason", "")) for n, e in tables["undetermined"].items()},
-        gate=gate,
+        gates=gates,
         sliding_tolerance=float(data.get("sliding_tolerance", 1e-9)),
     )
 

@@ -209,8 +209,8 @@ def test_the_committed_calibration_refits_from_its_runs_in_a_relative_folder(tmp
             width = c.standard_error if c.interval_95 is None else np.ptp(c.interval_95)
             assert abs(again.constants[name].value - c.value) <= REFIT_TOLERANCE * width, name
         assert set(again.undetermined) == set(committed.undetermined)
-        assert (again.gate is None) == (committed.gate is None)
-        if committed.gate is not None:
-            assert again.gate.passed == committed.gate.passed
+        assert {m: g.passed for m, g in again.gates.items()} == {
+            m: g.passed for m, g in committed.gates.items()
+        }
         sources = again.constants["q"].runs
         assert all(source.startswith("runs/") for source in sources)  # relative to the folder

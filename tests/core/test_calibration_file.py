@@ -133,14 +133,14 @@ def test_version_2_carries_the_covariance_bounds_undetermined_constants_and_the_
         [CONSTANTS[0], on_bound, CONSTANTS[2]],
         covariance=(names, cov),
         undetermined={"D": "the stationary profile misses the data"},
-        gate=gate,
+        gates={"pde": gate},
         sliding_tolerance=1e-2,
     )
     back = read_calibration(path)
     assert back.covariance_names == names and np.array_equal(back.covariance, cov)
     assert back.constants["delta_star"].interval_95 == (0.21, 0.28)
     assert back.undetermined == {"D": "the stationary profile misses the data"}
-    assert back.gate == gate and back.sliding_tolerance == 1e-2
+    assert back.gates == {"pde": gate} and back.sliding_tolerance == 1e-2
     assert read_constants(path) == {"rho_star": 0.6, "delta_star": 0.28, "A": 25.0}
 
 
@@ -150,7 +150,7 @@ def test_version_1_files_still_read(tmp_path):
     old = tmp_path / "v1.toml"
     old.write_text("\n".join(ln for ln in text.splitlines() if "sliding_tolerance" not in ln))
     back = read_calibration(old)
-    assert read_constants(old) == PAPER and back.covariance is None and back.gate is None
+    assert read_constants(old) == PAPER and back.covariance is None and not back.gates
     assert back.sliding_tolerance == 1e-9  # the MD's own convention, the only one before
 
 
