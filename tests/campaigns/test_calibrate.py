@@ -214,3 +214,25 @@ def test_the_committed_calibration_refits_from_its_runs_in_a_relative_folder(tmp
         }
         sources = again.constants["q"].runs
         assert all(source.startswith("runs/") for source in sources)  # relative to the folder
+
+
+def test_a_constant_on_its_bound_enters_the_file_as_its_interval_not_the_covariance():
+    fit = FitResult(
+        names=("rho_star", "delta_star"),
+        values={"rho_star": 0.93, "delta_star": 0.3},
+        standard_errors={"rho_star": 0.01, "delta_star": 1e-4},
+        covariance=np.array([[1e-4, 0.0], [0.0, 1e-8]]),
+        reduced_chi2=2.0,
+        rms=0.01,
+        dof=8,
+        residuals=np.zeros(10),
+        normalized_residuals=np.zeros(10),
+        on_bound={"delta_star": "upper"},
+        interval_95={"delta_star": (0.21, 0.3)},
+    )
+    out = fitting.Calibration()
+    fitting._add_fit(out, fit, "fluid_branch", ["u.h5"])
+    bound = next(c for c in out.constants if c.name == "delta_star")
+    assert bound.interval_95 == (0.21, 0.3) and math.isnan(bound.standard_error)
+    names, matrix = out.covariance_matrix()
+    assert names == ("rho_star",) and matrix.tolist() == [[1e-4]]
