@@ -1448,3 +1448,113 @@ def sliding_profile(
         V0=V0,
         source=source,
     )
+
+
+# ------------------------------------------------------------------ the noise, stuck layer
+def solid_stability(delta: np.ndarray | float, rho_star: float, delta_star: float, A: float):
+    """lambda_s(delta) = df/drho at rho = 1 of Eq. 2, 1 - 2 rho_* + rho_*^2 e^{-A(delta^2 -
+    delta_*^2)}: the rate (times eps) at which a stuck layer's deficit 1 - rho decays; it
+    vanishes at the edge delta_c."""
+    return 1.0 - 2.0 * rho_star + rho_star**2 * np.exp(-A * (np.square(delta) - delta_star**2))
+
+
+@dataclass(frozen=True)
+class StuckDeficit:
+    """The deficit u = 1 - rho of the top profile bin while the plate is stuck, binned in
+    the surface stress ratio delta(0) = |sigma|/m.
+
+    Attributes
+    ----------
+    delta : ndarray
+        Bin centres of delta(0).
+    u, u_sem : ndarray
+        Mean deficit per bin and its standard error (block means over each bin's samples in
+        time order, :data:`N_BLOCKS` blocks where they hold two samples each, else the
+        scatter over the samples).
+    n : ndarray of int
+        Samples per bin.
+    """
+
+    delta: np.ndarray
+    u: np.ndarray
+    u_sem: np.ndarray
+    n: np.ndarray
+
+
+def stuck_surface_deficit(
+    runs: Sequence[Run], events: Sequence[Sequence], bin_width: float = 0.02, minimum: int = 20
+) -> StuckDeficit:
+    """The top bin's deficit 1 - rho at each profile of the stick phases of stick-slip runs,
+    binned in delta(0) (bins with at least ``minimum`` samples).
+
+    A profile counts as stuck when it lies between a slip's end (or the run's start) and the
+    next slip's onset less that slip's precursor lead (the deficit before the layer starts to
+    fail), with the plate slower than the run's ``V_tr_off`` there. ``events``: each run's
+    slips (:func:`stickslip.analysis.slips.detect_slips`).
+    """
+    deltas, deficits = [], []
+    for run, found in zip(runs, events, strict=True):
+        prof, s = run.profiles, run.series
+        m, v_off = float(run.parameters["m"]), float(run.parameters.get("V_tr_off", 0.005))
+        starts = [float(s.t[0])] + [e.end for e in found if e.complete]
+        ends = [
+            e.onset - (e.precursor_lead if math.isfinite(e.precursor_lead) else 0.0) for e in found
+        ]
+        ends += [float(s.t[-1])] * (len(starts) - len(ends))
+        speed = np.interp(prof.t, s.t, np.abs(s.V))
+        stress = np.interp(prof.t, s.t, np.abs(s.sigma)) / m
+        stuck = np.zeros(prof.t.size, dtype=bool)
+        for a, b in zip(starts, ends, strict=False):
+            stuck |= (prof.t > a) & (prof.t < b)
+        stuck &= speed < v_off
+        deltas.append(stress[stuck])
+        deficits.append(1.0 - prof.rho[stuck, 0].astype(float))
+    delta, u = np.concatenate(deltas), np.concatenate(deficits)
+    edges = np.arange(0.0, float(delta.max(initial=0.0)) + bin_width, bin_width)
+    rows = []
+    for lo in edges[:-1]:
+        inside = (delta >= lo) & (delta < lo + bin_width)
+        k = int(inside.sum())
+        if k < minimum:
+            continue
+        blocks = N_BLOCKS if k >= 2 * N_BLOCKS else 2
+        mean, sem = block_mean(u[inside], blocks)
+        rows.append((lo + 0.5 * bin_width, float(mean), float(sem), k))
+    table = np.array(rows, dtype=float).reshape(-1, 4)
+    return StuckDeficit(table[:, 0], table[:, 1], table[:, 2], table[:, 3].astype(int))
+
+
+def fit_noise_rate(
+    deficit: StuckDeficit, rho_star: float, delta_star: float, A: float, eps: float
+) -> FitResult:
+    r"""The noise rate R of the continuum's perturbation of rho (a rate per unit time,
+    :class:`stickslip.continuum.parameters.Noise`) from the stuck layer's deficit.
+
+    In stick, Eq. 2 linearised about the solid with the perturbation's mean rate R/2 is
+    eps du/dt = -lambda_s(delta) u + eps R/2 (u = 1 - rho, :func:`solid_stability`), whose
+    quasi-static deficit is
+
+    .. math:: u = \frac{\epsilon R}{2 \lambda_s(\delta)},
+
+    linear in R: fitted by weighted least squares over the bins where the solid is stable
+    (lambda_s > 0), with eps held (the data fix eps R, not each: R's error is conditional
+    on eps, whose relative error adds to R's). The diffusion term is left out: a deficit
+    uniform over the stuck layer (the MD's top bins stuck alike).
+
+    Raises
+    ------
+    ParameterError
+        Fewer than two bins where the solid is stable, or eps not positive.
+    """
+    raise_problems([positive("eps", eps)])
+    lam = solid_stability(deficit.delta, rho_star, delta_star, A)
+    stable = lam > 0
+    raise_problems([in_range("bins where the solid is stable", int(stable.sum()), 2, math.inf)])
+    a = eps / (2.0 * lam[stable])
+    u, e = deficit.u[stable], deficit.u_sem[stable]
+
+    def residual(x):
+        return u - a * x[0], e
+
+    start = float(np.sum(a * u / e**2) / np.sum(a * a / e**2))
+    return _weighted_fit(residual, [start], ("noise_rate",), ([0.0], [np.inf]))

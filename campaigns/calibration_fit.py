@@ -20,6 +20,12 @@ The fits (:mod:`stickslip.analysis.calibration`, :mod:`stickslip.analysis.cell`)
 * **eps** on the relaxation after each step between two fluid states, in every cell, pooled;
   where no relaxation is resolved by the profiles, eps is bounded above by the fastest the
   profiles resolve (a one-sided interval).
+* **the layer under gravity** (where the folder holds ``layer/``, an ensemble of stick-slip
+  runs loading the sliding scene's layer from rest, ``studies/layer_yield.py``): the surface
+  stress ratio of the first slide, pooled over the packings, and of the slips' ends (the
+  layer's own edges, beside the cell's); and the noise rate of the continuum's perturbation
+  from the stuck layer's deficit below the plate
+  (:func:`stickslip.analysis.calibration.fit_noise_rate`, conditional on eps).
 * **the gate**: the calibrated continuum's steady sliding (sigma/m at each run's m and V0)
   against every sliding run, the held-out ones apart (:func:`gate`).
 
@@ -43,6 +49,8 @@ from scipy.stats import chi2 as chi2_distribution
 from stickslip.analysis import calibration as fits
 from stickslip.analysis import cell
 from stickslip.analysis.figures import calibration as figures
+from stickslip.analysis.slips import detect_slips
+from stickslip.analysis.statistics import summarize
 from stickslip.campaigns import registry
 from stickslip.campaigns.calibrate import GATE
 from stickslip.continuum.parameters import ContinuumParameters, Noise
@@ -59,6 +67,7 @@ from stickslip.core.runformat import Profiles, Run, read_run
 from stickslip.core.validation import ParameterError
 from stickslip.orchestrate.calibration import SLIDING_MODEL, STRESS_MODEL
 
+FLUID = ("rho_star", "delta_star", "A")
 SLIDING_TOLERANCES = (1e-9, 1e-2)
 """The tolerances a campaign is fitted at by default: the MD's own rule and a loose one."""
 RATE_TEST_P = 0.05
@@ -292,6 +301,9 @@ def fit_campaign(
         _fit_D(fitted, depths, sources, fluid, law, figs, out)
     if fluid is not None:
         _fit_eps({n: runs[n] for n in cells}, cells, sources, fluid, figs, out)
+    layer = _layer_runs(folder / LAYER, tolerance)
+    if layer:
+        _fit_layer(layer, folder, fluid, out, say)
     values = {c.name: c.value for c in out.constants}
     if {"rho_star", "delta_star", "A", "mu_f", "q"} <= set(values):
         derived = {c.name for c in out.derived}
@@ -593,6 +605,82 @@ def _fit_eps(runs, cells, sources, fluid, figs, out: Calibration) -> None:
         )
     else:
         out.missing["eps"] = "; ".join(problems) or "no step between two fluid states"
+
+
+# ------------------------------------------------------------------ the layer under gravity
+LAYER = "layer"
+"""The calibration folder's subfolder of stick-slip runs of the loaded layer (an ensemble
+folder: ``seed*/segment000.h5``)."""
+
+
+def _layer_runs(folder: Path, tolerance: float) -> dict[Path, Run]:
+    return {
+        path: at_tolerance(read_run(path), tolerance)
+        for path in sorted(folder.glob("seed*/segment000.h5"))
+    }
+
+
+def _fit_layer(layer: dict[Path, Run], folder: Path, fluid, out: Calibration, say) -> None:
+    """The layer's edges and the noise rate (module docstring)."""
+    events = {path: detect_slips(run) for path, run in layer.items()}
+    sources = [str(p.relative_to(folder)) for p in layer]
+    first = [found[0].onset_stress_ratio for found in events.values() if found]
+    ends = [
+        e.deflection_min * run.parameters["kappa"] / run.parameters["m"]
+        for path, run in layer.items()
+        for e in events[path]
+        if e.complete
+    ]
+    for name, values, what in (
+        ("layer_yield", first, "the first slide of each packing, loaded from rest"),
+        ("layer_slip_end", ends, "the ends of its slips (where the flowing layer froze)"),
+    ):
+        if len(values) >= 2:
+            s = summarize(values)
+            out.derived.append(
+                CalibratedConstant(
+                    name=name,
+                    value=s.mean,
+                    standard_error=s.sem,
+                    fit="layer",
+                    reduced_chi2=math.nan,
+                    rms=s.std,
+                    runs=tuple(sources),
+                    note=f"surface |sigma|/m of the layer under gravity at {what}: mean over "
+                    f"{s.n}, its standard error; rms: their spread",
+                )
+            )
+    values = {c.name: c.value for c in out.constants}
+    if fluid is None or "eps" not in values:
+        out.notes.append("noise rate not fitted: it needs the fluid branch and eps")
+        return
+    try:
+        deficit = fits.stuck_surface_deficit(list(layer.values()), list(events.values()))
+        fit = fits.fit_noise_rate(
+            deficit, **{k: fluid.fit.values[k] for k in FLUID}, eps=values["eps"]
+        )
+    except FIT_ERRORS as err:
+        out.notes.append(f"noise rate not fitted: {reason(err)}")
+        return
+    eps = next(c for c in out.constants if c.name == "eps")
+    rate, rate_se = fit.values["noise_rate"], fit.standard_errors["noise_rate"]
+    relative = eps.standard_error / eps.value if math.isfinite(eps.standard_error) else math.nan
+    out.derived.append(
+        CalibratedConstant(
+            name="noise_rate",
+            value=rate,
+            standard_error=math.hypot(rate_se, rate * relative),
+            fit="stuck_deficit",
+            reduced_chi2=fit.reduced_chi2,
+            rms=fit.rms,
+            runs=tuple(sources),
+            note=f"the perturbation's rate from the stuck layer's deficit below the plate over "
+            f"{deficit.delta.size} bins of delta(0), u = eps R/(2 lambda_s(delta)): the data fix "
+            f"eps R = {rate * values['eps']:.3g}; R's error includes eps's"
+            + ("" if math.isfinite(relative) else " (eps only bounded: R is a lower bound)"),
+        )
+    )
+    say(f"layer: noise rate {rate:.3g} +- {rate_se:.2g} (eps R = {rate * values['eps']:.3g})")
 
 
 # ------------------------------------------------------------------ the gate

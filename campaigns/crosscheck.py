@@ -124,9 +124,10 @@ def model_estimates(
     max_t_end: float = MAX_MODEL_T_END,
     seed: int = 0,
     settings: dict | None = None,
+    noise_rate: float = NOISE_RATE,
 ) -> dict[str, Estimate]:
     """A continuum model's statistics over ``slips`` slips after the first (from rest, the
-    paper's noise rate, drawn with ``seed``; the model's ``settings`` over its defaults).
+    noise at ``noise_rate`` drawn with ``seed``; the model's ``settings`` over its defaults).
 
     The run lasts :func:`stick_slip_t_end` for ``2 slips`` (its period estimate, from the
     paper's constants, runs short at large V0); where that held fewer than ``slips + 1``
@@ -137,7 +138,7 @@ def model_estimates(
     entry = registry.get(model)
     t_end = stick_slip_t_end(p, 2 * slips)
     while True:
-        run = entry.run(p, Noise(rate=NOISE_RATE), entry.settings(settings), t_end=t_end, seed=seed)
+        run = entry.run(p, Noise(rate=noise_rate), entry.settings(settings), t_end=t_end, seed=seed)
         events = detect_slips(run)
         if len(events) > slips or t_end >= max_t_end:
             return _estimates([run])
@@ -246,6 +247,20 @@ def settings_draws(calibration, model: str, n: int) -> list[dict] | None:
     ]
 
 
+def noise_draws(calibration, n: int) -> list[float]:
+    """The noise rate of each of ``n`` draws (one for ``n = 0``): the calibration's fitted
+    ``noise_rate`` (a derived quantity of the file) drawn log-normally from its relative
+    error, else the paper's rate."""
+    held = calibration.derived.get("noise_rate") if isinstance(calibration, Calibration) else None
+    if held is None:
+        return [NOISE_RATE] * max(n, 1)
+    if n == 0:
+        return [held.value]
+    spread = held.standard_error / held.value if math.isfinite(held.standard_error) else 0.0
+    rng = np.random.default_rng(3)
+    return [float(held.value * math.exp(rng.normal(0.0, spread))) for _ in range(n)]
+
+
 def crosscheck(
     md_folders: Mapping[tuple[float, float], Path],
     calibrations: Mapping[str, Calibration | Mapping[str, float]] | None = None,
@@ -277,7 +292,13 @@ def crosscheck(
         paper = ContinuumParameters(V0=V0, kappa=kappa)
         order[V0, kappa] = ["pde (paper)"]
         for k, constants in enumerate(sets["paper"]):
-            runs[(V0, kappa), "pde (paper)", k] = ("pde", paper.replace(**constants), k, None)
+            runs[(V0, kappa), "pde (paper)", k] = (
+                "pde",
+                paper.replace(**constants),
+                k,
+                None,
+                NOISE_RATE,
+            )
         for label, calibration in (calibrations or {}).items():
             for model in CALIBRATED_MODELS:
                 settings = settings_draws(calibration, model, draws)
@@ -285,9 +306,11 @@ def crosscheck(
                     continue
                 column = column_label(model, label, calibration)
                 order[V0, kappa].append(column)
+                rates = noise_draws(calibration, draws)
                 for k, constants in enumerate(sets[label]):
                     own = None if settings is None else settings[k]
-                    runs[(V0, kappa), column, k] = (model, paper.replace(**constants), k, own)
+                    p = paper.replace(**constants)
+                    runs[(V0, kappa), column, k] = (model, p, k, own, rates[k])
     found = _model_runs(runs, slips, max_t_end, jobs, store, say)
     per_column = {}
     for (scene, column, _), estimates in found.items():
@@ -347,13 +370,13 @@ def _model_runs(runs: dict, slips: int, max_t_end: float, jobs: int, store, say)
 
     todo = {key: run for key, run in runs.items() if key not in done}
     if jobs <= 1:
-        for key, (model, p, seed, settings) in todo.items():
-            finished(key, model_estimates(model, p, slips, max_t_end, seed, settings))
+        for key, (model, p, seed, settings, rate) in todo.items():
+            finished(key, model_estimates(model, p, slips, max_t_end, seed, settings, rate))
     elif todo:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = {
-                pool.submit(model_estimates, model, p, slips, max_t_end, seed, settings): key
-                for key, (model, p, seed, settings) in todo.items()
+                pool.submit(model_estimates, model, p, slips, max_t_end, seed, settings, rate): key
+                for key, (model, p, seed, settings, rate) in todo.items()
             }
             for future in as_completed(futures):
                 finished(futures[future], future.result())
@@ -366,6 +389,7 @@ def _stored_path(
     p: ContinuumParameters,
     seed: int,
     settings: dict | None,
+    noise_rate: float,
     slips: int,
     max_t_end: float,
 ):
@@ -375,7 +399,7 @@ def _stored_path(
         "model": model,
         "physics": p.as_dict(),
         "settings": registry.get(model).settings(settings),
-        "noise_rate": NOISE_RATE,
+        "noise_rate": noise_rate,
         "slips": slips,
         "max_t_end": max_t_end,
     }
