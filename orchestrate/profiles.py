@@ -132,8 +132,8 @@ class ProfileRecord:
         self.t.append(float(np.mean(times)))
         self.rho.append(rho)
         self.v.append(v)
-        if self.mobilisation is not None:
-            self.mobilisation.append(counts[4:].T)
+        if self.mobilisation is not None:  # a copy: the accumulator's counts are reset
+            self.mobilisation.append(counts[4:].T.copy())
 
     def profiles(self) -> Profiles:
         n = self.bins.n

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stickslip.core import mobilisation
 from stickslip.core.calibration_file import CONSTANT_NAMES
 from stickslip.core.runformat import SERIES_FIELDS, read_run
 from stickslip.core.validation import ParameterError
@@ -234,6 +235,12 @@ def test_the_plate_slides_at_the_prescribed_speed(small, small_cache, tmp_path):
     assert np.mean(s.sigma[s.t >= 1.0]) < 0
     assert np.all(s.F == 0) and np.all(s.Delta == 0)
     assert len(run.profiles.t) == 25 and np.nanmean(run.profiles.v[:, 0]) > 0
+    # every profile keeps its own mobilisation counts (not the accumulator's, reset after it)
+    counts = run.profiles.mobilisation
+    assert counts.shape == (*run.profiles.rho.shape, mobilisation.EDGES.size - 1)
+    assert np.all(counts.sum(axis=(1, 2)) > 0)
+    np.testing.assert_allclose(run.profiles.rho_at(1e-9), run.profiles.rho, atol=1e-6)
+    assert np.nanmean(run.profiles.rho_at(1e-2)) < np.nanmean(run.profiles.rho)
 
 
 # ------------------------------------------------------------------ end to end
