@@ -768,18 +768,24 @@ def gate(out: Calibration, model: str, profiles, depths, sources, say) -> Gate:
         [math.hypot(r.md_sem, r.model_sd if math.isfinite(r.model_sd) else 0.0) for r in rows]
     )
     held = np.array([r.held_out for r in rows])
-    rms_all = float(np.sqrt(np.nanmean(diff**2)))
-    rms_held = float(np.sqrt(np.nanmean(diff[held] ** 2))) if held.any() else math.nan
-    chi2 = float(np.nansum((diff / err) ** 2))
-    passed = bool(rms_all <= GATE_RMS and (not held.any() or rms_held <= GATE_RMS))
+    found = np.isfinite(diff)
+    # a run at which the model's steady solver finds no state counts against the model
+    rms_all = float(np.sqrt(np.mean(diff[found] ** 2))) if found.any() else math.nan
+    rms_held = (
+        float(np.sqrt(np.mean(diff[held & found] ** 2))) if (held & found).any() else math.nan
+    )
+    chi2 = float(np.sum((diff[found] / err[found]) ** 2))
+    passed = bool(found.all() and rms_all <= GATE_RMS and (not held.any() or rms_held <= GATE_RMS))
     table = "; ".join(
         f"{r.name}: MD {r.md:.4f} +- {r.md_sem:.2g}, model {r.model:.4f} +- {r.model_sd:.2g}"
         for r in rows
     )
+    missing = "" if found.all() else f" (no steady state found at {int((~found).sum())} runs)"
     note = (
-        f"sigma/m of steady sliding, model - MD: rms {rms_all:.3g} over {len(rows)} runs, "
-        f"{rms_held:.3g} over the {int(held.sum())} held out; the line: both at most "
-        f"{GATE_RMS:g}; model errors from {GATE_DRAWS} draws of the constants; {table}"
+        f"sigma/m of steady sliding, model - MD: rms {rms_all:.3g} over {int(found.sum())} of "
+        f"{len(rows)} runs{missing}, {rms_held:.3g} over the {int(held.sum())} held out; the "
+        f"line: every run found and both rms at most {GATE_RMS:g}; model errors from "
+        f"{GATE_DRAWS} draws of the constants; {table}"
     )
     say(f"gate of {model} {'passed' if passed else 'FAILED'}: {note.split('; ')[0]}")
     return Gate(

@@ -22,6 +22,15 @@ least ``SAFETY`` times the spread over noise seeds (no resolution beats it). The
 row whose bound meets the tolerance wins; its bound is reported with the answer.
 Questions about grains (``MD_QUESTIONS``: dilation, the distribution of drop sizes)
 go to MD, which reports its standard error over the slips instead.
+
+A stick-slip statistic asked of the MD (``model = "md"``) may be answered by a calibrated
+continuum instead, where the committed cross-check (:mod:`stickslip.campaigns.crosscheck`)
+shows that it agrees with the MD near the scene: at the cross-check's scene nearest the
+scene's (V0, kappa), within a factor 2, a column whose joint test over all the statistics
+passes (p >= :data:`JOINT_PASS`) and whose gate did not fail stands in for the MD, its error
+bound the cross-check's measured difference for the statistic (|model - MD| plus both
+standard errors, relative to the MD). Where none passes, the MD runs, and the reason says
+which column came closest and why it was not taken.
 """
 
 from __future__ import annotations
@@ -47,10 +56,12 @@ from stickslip.campaigns.tradeoff import (
 )
 from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.keys import content_key
-from stickslip.core.resources import scene_file, shipped_table
+from stickslip.core.resources import scene_file, shipped_crosscheck, shipped_table
 from stickslip.core.tradetable import parse_settings, read_table
 from stickslip.core.validation import ParameterError, in_range, one_of, positive, raise_problems
 
+JOINT_PASS = 0.05
+"""A calibrated continuum stands in for the MD only where its joint test has p at least this."""
 SAFETY = 2.0
 NEAR = math.log(2.0)  # a table scene within a factor 2 in V0 and kappa counts as near
 MD_TABLE = "md_tradeoff.csv"
@@ -143,7 +154,8 @@ def read_scene(name: str | Path) -> Scene:
 
 @dataclass(frozen=True)
 class Choice:
-    """The model and resolution picked for a scene, and why."""
+    """The model and resolution picked for a scene, and why; ``constants``: a calibration's,
+    over the scene's physics, where a calibrated continuum stands in for the MD."""
 
     model: str
     settings: dict
@@ -151,6 +163,7 @@ class Choice:
     bound: float
     cost: float
     reason: str
+    constants: dict = field(default_factory=dict)
 
 
 def _scene_point(scene_text: str) -> tuple[float, float]:
@@ -189,7 +202,8 @@ def choose(scene: Scene, rows: list[dict], model: str | None = None) -> Choice:
             [f"model = {model!r} does not answer {scene.question} (valid: {', '.join(able)})"]
         )
     if scene.question in MD_QUESTIONS or model == "md":
-        return _md_choice(scene)
+        stand_in, why_not = (None, "") if scene.question in MD_QUESTIONS else stand_in_for_md(scene)
+        return stand_in if stand_in is not None else _md_choice(scene, why_not)
     mine = [r for r in rows if r["observable"] == scene.question]
     if model is not None and not any(r["model"] == model for r in mine):
         return Choice(
@@ -258,7 +272,65 @@ def choose(scene: Scene, rows: list[dict], model: str | None = None) -> Choice:
     return Choice(name, parse_settings(settings), r["rel_error"], bound, cost, reason)
 
 
-def _md_choice(scene: Scene) -> Choice:
+def stand_in_for_md(scene: Scene, record: dict | None = None) -> tuple[Choice | None, str]:
+    """A calibrated continuum that answers an MD stick-slip statistic within the scene's
+    tolerance, from the cross-check ``record`` (default: the committed one): the choice, or
+    None and why none qualifies (module docstring)."""
+    if record is None:
+        with as_file(shipped_crosscheck()) as path:
+            if not Path(path).is_file():
+                return None, "no cross-check is shipped"
+            record = json.loads(Path(path).read_text())
+    p = scene.physics()
+    points = {(t["V0"], t["kappa"]) for t in record.get("joint", [])}
+    if not points:
+        return None, "the cross-check holds no joint tests"
+    V0, kappa = min(
+        points, key=lambda x: math.hypot(math.log(x[0] / p.V0), math.log(x[1] / p.kappa))
+    )
+    if math.hypot(math.log(V0 / p.V0), math.log(kappa / p.kappa)) > NEAR:
+        return None, f"no cross-check scene within a factor 2 of V0 = {p.V0:g}, kappa = {p.kappa:g}"
+    where = f"cross-check scene V0 = {V0:g}, kappa = {kappa:g}"
+    row = next(
+        r
+        for r in record["rows"]
+        if (r["V0"], r["kappa"]) == (V0, kappa) and r["observable"] == scene.question
+    )
+    best = None
+    for test in record["joint"]:
+        if (test["V0"], test["kappa"]) != (V0, kappa) or test["column"] == "md":
+            continue
+        column = test["column"]
+        model, _, label = column.partition(" (")
+        label = label.rstrip(")")
+        constants = record.get("calibrations", {}).get(label, {}).get("constants")
+        if constants is None and label != "paper":
+            continue
+        md, found = row["md"], row[column]
+        bound = (abs(found["mean"] - md["mean"]) + md["sem"] + max(found["sem"], 0.0)) / abs(
+            md["mean"]
+        )
+        usable = test["p"] >= JOINT_PASS and "gate failed" not in label and bound <= scene.tolerance
+        if best is None or test["p"] > best[0]:
+            best = (test["p"], column, bound)
+        if usable:
+            reason = (
+                f"{column} stands in for the MD: at the {where} its joint test over "
+                f"{test['dof']} statistics passes (p = {test['p']:.2g} >= {JOINT_PASS:g}) and the "
+                f"measured difference bounds {scene.question} to {bound:.2g} of the MD's, "
+                f"within the tolerance {scene.tolerance:g}"
+            )
+            return Choice(model, {}, math.nan, bound, math.nan, reason, constants or {}), ""
+    if best is None:
+        return None, f"the {where} has no calibrated column"
+    return None, (
+        f"no calibrated continuum stands in: at the {where} the closest, {best[1]}, has a joint "
+        f"test p = {best[0]:.2g} (needs >= {JOINT_PASS:g}, a gate not failed and a bound "
+        f"{best[2]:.2g} within the tolerance {scene.tolerance:g})"
+    )
+
+
+def _md_choice(scene: Scene, why_not_continuum: str = "") -> Choice:
     """MD's knobs for the scene: the cheapest time step and stiffness the MD trade table
     cannot tell from the finest, under the scene's own ``[md]`` settings."""
     grains = (
@@ -280,13 +352,14 @@ def _md_choice(scene: Scene) -> Choice:
         why += f"; the scene sets {', '.join(fixed)} itself"
     settings = {**knobs, **scene.md}
     rule = StoppingRule(min(scene.tolerance, 1.0))
+    continuum = f"{why_not_continuum}; " if why_not_continuum else ""
     return Choice(
         "md",
         settings,
         math.nan,
         rule.tolerance,
         math.nan,
-        f"{grains}{why}; run length: {rule.text}",
+        f"{grains}{continuum}{why}; run length: {rule.text}",
     )
 
 
@@ -303,7 +376,7 @@ def answer(
     """Run the chosen model; the answer, its error bound and the cost. MD runs its seeds
     side by side (``jobs``, or a Dask ``scheduler``) into ``md_out`` (default
     ``runs/scenes/NAME-KEY``), reusing what an earlier answer there left."""
-    p = scene.physics()
+    p = scene.physics().replace(**{**choice.constants, **scene.parameters})
     res = Resolution(choice.model, "", 0.0, choice.settings)
     if registry.get(choice.model).separate_process:
         return _md_answer(

@@ -22,6 +22,11 @@ def shipped_table(name: str = TRADE_TABLE) -> Traversable:
     return files("stickslip.data") / "tradeoff" / name
 
 
+def shipped_crosscheck() -> Traversable:
+    """The committed cross-check of the theory against the MD (``crosscheck.json``)."""
+    return files("stickslip.data") / "crosscheck" / "crosscheck.json"
+
+
 def shipped_scenes() -> dict[str, Traversable]:
     """The shipped scene files by name (file name without ``.toml``)."""
     found = files("stickslip.scenes").iterdir()
