@@ -71,9 +71,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from stickslip.analysis.agreement import discrepancy, window_statistics
+from stickslip.cli.md import options_for
 from stickslip.core.runformat import read_run
 from stickslip.orchestrate.decks import render_shear
-from stickslip.orchestrate.launch import options_for
 from stickslip.orchestrate.packing import ensure_packing, lmp_executable
 from stickslip.orchestrate.parameters import MDParameters
 

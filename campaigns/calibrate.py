@@ -18,8 +18,8 @@ Each run is a file ``DIR/runs/{kind}-{KEY}.h5``, KEY a hash of what determines i
 (:func:`stickslip.orchestrate.calibration.scene_key`: the scene, its packing's key, its deck
 template); a complete one is read, never run again, so a campaign started again in the same
 folder runs only what is missing (an interrupted run starts over: calibration runs keep no
-checkpoints, they last minutes). Every run is a process of its own (``stickslip
-calibration-run``; LAMMPS's contact history); the packings they need are prepared first, one
+checkpoints, they last minutes). Every run is a process of its own (a
+calibration scene job; LAMMPS's contact history); the packings they need are prepared first, one
 task each. Both kinds of task run in a local process pool (default, one per core) or on a
 Dask cluster (``scheduler``: "local" or an address, whose workers see DIR and the packing
 cache at the same paths), with a line on standard error as each run ends.

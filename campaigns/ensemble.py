@@ -25,13 +25,13 @@ import os
 import time
 from collections.abc import Callable, Mapping
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import Run, RunFileError, read_run
 from stickslip.core.validation import ParameterError, in_range, positive, raise_problems
-from stickslip.orchestrate import launch
+from stickslip.orchestrate.jobs import MDJob, run_job
 from stickslip.orchestrate.parameters import MDParameters
 
 RECORD = "ensemble.json"
@@ -87,24 +87,21 @@ def run_member(spec: EnsembleSpec, folder: str, seed: int, segments: int, ranks:
     how many segments it ran (0: all were there)."""
     root = Path(folder)
     ran = 0
-    cache = ["--cache", spec.cache] if spec.cache else []
     for index in range(segments):
         path = segment_path(root, seed, index)
         state = _state(path)
         if state == "complete":
             continue
         path.parent.mkdir(parents=True, exist_ok=True)
-        ranks_args = ["--np", str(ranks)]
+        job = MDJob(out=str(path), np=ranks, cache=spec.cache)
         if state == "stopped":
-            args = ["--resume", str(path), *ranks_args, *cache]
+            job = replace(job, resume=True)
         elif index == 0:
-            args = [*launch.options_for(spec.parameters(seed)), *ranks_args, *cache]
-            args += ["--out", str(path)]
+            job = replace(job, parameters=asdict(spec.parameters(seed)))
         else:
             before = segment_path(root, seed, index - 1)
-            args = ["--from-state", str(before), "--t-end", repr(spec.t_segment)]
-            args += [*ranks_args, *cache, "--out", str(path)]
-        launch.run_in_process(args, f"seed {seed}, segment {index}")
+            job = replace(job, from_state=str(before), parameters={"t_end": spec.t_segment})
+        run_job(job, f"seed {seed}, segment {index}")
         ran += 1
     return ran
 

@@ -69,7 +69,7 @@ from stickslip.campaigns.tradeoff import SLIDING_OBSERVABLE, STICK_SLIP_OBSERVAB
 from stickslip.core.runformat import Run, read_run
 from stickslip.core.tradetable import COLUMNS, settings_text
 from stickslip.core.validation import ParameterError
-from stickslip.orchestrate.launch import md_command, options_for
+from stickslip.orchestrate.jobs import MDJob, start
 from stickslip.orchestrate.packing import find_packing
 from stickslip.orchestrate.parameters import MDParameters
 
@@ -221,17 +221,15 @@ def run_md(
         if _matches(run, p):
             return run, 0.0
     cached = find_packing(p, cache) is not None
-    command = md_command(*options_for(p), "--np", "1", "--out", str(path))
-    command += ["--cache", str(cache)] if cache is not None else []
-    command += ["--quiet"] if quiet else []
-    with subprocess.Popen(command, stderr=subprocess.PIPE, text=True) as proc:
+    job = MDJob(str(path), asdict(p), cache=None if cache is None else str(cache), quiet=quiet)
+    with start(job, stderr=subprocess.PIPE, text=True) as proc:
         said = []
         for line in proc.stderr:
             said.append(line.rstrip("\n"))
             if not quiet:
                 print(line, end="", file=sys.stderr, flush=True)
     if proc.returncode != 0:
-        raise MDRunFailed(" ".join(command), proc.returncode, said)
+        raise MDRunFailed(f"MD job {path}", proc.returncode, said)
     for restart in path.parent.glob(f"{path.name}.*.restart"):
         restart.unlink()
     return read_run(path), not cached

@@ -24,10 +24,10 @@ from stickslip.continuum.order_parameter import DEFAULT_DY
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.continuum.reduced_steps import DEFAULT_ORDER
 from stickslip.continuum.stepping import StepControl
-from stickslip.core.runformat import Run, read_run
+from stickslip.core.runformat import Run
 from stickslip.core.validation import ParameterError
-from stickslip.orchestrate import launch
-from stickslip.orchestrate.parameters import MDParameters
+from stickslip.orchestrate.jobs import MDJob, run_job
+from stickslip.orchestrate.parameters import MDParameters, settable_fields
 
 
 @dataclass(frozen=True)
@@ -176,19 +176,18 @@ def md_parameters(p: ContinuumParameters, settings: Mapping, t_end: float) -> MD
 
 
 def _run_md(p, noise, settings, *, t_end, seed=0, initial=None, progress=None, out=None) -> Run:
-    """One MD run in a process of its own (``stickslip md``), into ``out``: from the prepared
+    """One MD run in a process of its own (an MD job), into ``out``: from the prepared
     packing, or (``initial = {"run_file": RUN}``) from another run's final state."""
     if out is None:
         raise ValueError("an MD run needs out, the run file to write")
-    cache = ["--cache", str(settings["cache"])] if settings.get("cache") else []
+    cache = str(settings["cache"]) if settings.get("cache") else None
     if initial is None:
-        args = launch.options_for(md_parameters(p, settings, t_end))
+        job = MDJob(str(out), dataclasses.asdict(md_parameters(p, settings, t_end)), cache=cache)
     else:  # the packing, plate, spring and the rest of the parameters: the run's before
-        args = ["--from-state", str(initial["run_file"]), "--V0", repr(p.V0)]
-        args += ["--t-end", repr(t_end)]
+        given = {"V0": p.V0, "t_end": t_end}
+        job = MDJob(str(out), given, cache=cache, from_state=str(initial["run_file"]))
     Path(out).parent.mkdir(parents=True, exist_ok=True)
-    launch.run_in_process([*args, *cache, "--out", str(out)], f"V0 = {p.V0:g}")
-    return read_run(out)
+    return run_job(job, f"V0 = {p.V0:g}")
 
 
 def _md_options() -> tuple[Option, ...]:
@@ -197,7 +196,7 @@ def _md_options() -> tuple[Option, ...]:
     plate = {"V0", "kappa", "m", "t_end"}
     found = [
         Option(attr, kind, getattr(defaults, attr), text)
-        for attr, kind, text in launch.MD_OPTIONS.values()
+        for attr, kind, text in settable_fields()
         if attr not in plate
     ]
     return (*found, Option("cache", str, None, "the packing cache folder"))

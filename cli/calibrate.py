@@ -17,8 +17,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from stickslip.cli.md import MD_OPTIONS
 from stickslip.core.validation import ParameterError, in_range, raise_problems
-from stickslip.orchestrate.launch import MD_OPTIONS
 
 GRAIN_AND_CONTACT_OPTIONS = (
     "--grains",

@@ -2,7 +2,7 @@
 
 ``deck ... -o DIR`` writes the two plain LAMMPS decks (``in.prepare``, ``in.shear``) for
 standalone use; ``md ... --out RUN.h5`` prepares (or reuses) the packing, runs the shearing
-in-process and writes the run file (:mod:`stickslip.orchestrate.launch`: MPI ranks, OpenMP
+in-process and writes the run file (:mod:`stickslip.orchestrate.jobs`: MPI ranks, OpenMP
 threads, checkpoints, ``--resume``, ``--from-state``, signals); ``at-rest`` runs the at-rest
 acceptance check (V0 = 0) and prints its verdicts as JSON.
 """
@@ -15,8 +15,27 @@ import sys
 from pathlib import Path
 
 from stickslip.core.validation import ParameterError, in_range, one_of, raise_problems
-from stickslip.orchestrate.launch import MD_OPTIONS, RESTART_EVERY
-from stickslip.orchestrate.parameters import MDParameters
+from stickslip.orchestrate.launch import RESTART_EVERY
+from stickslip.orchestrate.parameters import MDParameters, settable_fields
+
+
+def option_name(attr: str) -> str:
+    """The command line's option of an MDParameters field: ``--kt-ratio`` for kt_ratio."""
+    return "--" + attr.replace("_", "-")
+
+
+MD_OPTIONS = {option_name(name): (name, kind, text) for name, kind, text in settable_fields()}
+"""The options of one MD run, one per settable :class:`MDParameters` field (its help text
+from the field's metadata)."""
+
+
+def options_for(p: MDParameters) -> list[str]:
+    """The ``stickslip md`` (or ``deck``) options that give the parameters ``p``."""
+    argv = []
+    for option, (attr, _, _) in MD_OPTIONS.items():
+        if getattr(p, attr) is not None:
+            argv += [option, repr(getattr(p, attr))]
+    return argv
 
 
 def add_md_options(parser: argparse.ArgumentParser) -> None:
@@ -54,35 +73,26 @@ def cmd_deck(args: argparse.Namespace) -> int:
     return 0
 
 
-def _relaunch_argv(args: argparse.Namespace) -> list[str]:
-    """The ``stickslip md`` arguments that reproduce ``args`` (for the MPI relaunch)."""
-    argv = ["md"]
+def _command_line(args: argparse.Namespace, given: dict) -> str:
+    """The ``stickslip md`` line that asks for this run (the run file keeps it)."""
+    words = ["stickslip", "md"]
     for option, (attr, _, _) in MD_OPTIONS.items():
-        value = getattr(args, attr)
-        if value is not None:
-            argv += [option, repr(value)]
-    argv += ["--np", str(args.np), "--threads", str(args.threads), "--out", str(args.out)]
-    argv += ["--restart-every", str(args.restart_every)]
-    for option in ("resume", "from_state", "cache", "log"):
+        if attr in given:
+            words += [option, repr(given[attr])]
+    words += ["--np", str(args.np), "--threads", str(args.threads)]
+    for option in ("out", "resume", "from_state", "cache", "log"):
         if getattr(args, option) is not None:
-            argv += [f"--{option.replace('_', '-')}", str(getattr(args, option))]
-    if args.quiet:
-        argv.append("--quiet")
-    return argv
+            words += [f"--{option.replace('_', '-')}", str(getattr(args, option))]
+    return " ".join(words)
 
 
 def cmd_md(args: argparse.Namespace) -> int:
-    from stickslip.orchestrate.launch import Launch, check_run_file, resolve, run_to_file
+    from stickslip.orchestrate.jobs import MDJob, execute
 
     if args.seeds is not None:
         return _ensemble(args)
 
-    problems = [in_range("np", args.np, 1, 256), in_range("threads", args.threads, 1, 256)]
-    problems.append(in_range("restart_every", args.restart_every, 1, 1e12))
-    if args.resume is not None and args.from_state is not None:
-        problems.append(
-            f"from_state = {args.from_state!r} with resume = {args.resume!r}: give one of them"
-        )
+    problems = []
     if args.resume is not None and args.out not in (None, args.resume):
         problems.append(
             f"out = {args.out!r} with resume = {args.resume!r}: a continued run stays in its "
@@ -90,39 +100,31 @@ def cmd_md(args: argparse.Namespace) -> int:
         )
     if args.resume is None and args.out is None:
         problems.append("out is missing: give --out RUN.h5 (or --resume RUN.h5)")
-    given = given_parameters(args)
-    if args.resume is None and args.from_state is None:
-        try:  # report the parameters' problems with these, before anything starts
-            MDParameters(**given)
-        except ParameterError as err:
-            problems += err.problems
-    raise_problems(problems)
-    args.out = args.out or args.resume
-    out = Path(args.out)
-    check_run_file(out)
-    if args.from_state is not None and Path(args.from_state).resolve() == out.resolve():
-        raise ParameterError(
-            [f"out = {args.out!r} is the run given to --from-state; give a new file name"]
-        )
-    p, saved = resolve(given, resume=args.resume, from_state=args.from_state, threads=args.threads)
-    launch = Launch(
-        out=out,
+    try:
+        given = given_parameters(args)
+    except ParameterError as err:
+        problems += err.problems
+        given = {}
+    job = MDJob(
+        out=str(args.out or args.resume),
+        parameters=given,
         np=args.np,
         threads=args.threads,
-        cache=Path(args.cache) if args.cache else None,
+        cache=args.cache,
+        resume=args.resume is not None,
+        from_state=args.from_state,
         log=args.log,
         restart_every=args.restart_every,
-        resume=args.resume is not None,
-        from_state=args.from_state is not None,
         quiet=args.quiet,
-        argv=tuple(_relaunch_argv(args)),
+        command=_command_line(args, given),
     )
+    raise_problems([*problems, *job.problems()])
 
     def say(text: str) -> None:
         if not args.quiet:
             print(text, file=sys.stderr, flush=True)
 
-    return run_to_file(p, saved, launch, say)
+    return execute(job, say)
 
 
 def _ensemble(args: argparse.Namespace) -> int:

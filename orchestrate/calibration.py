@@ -22,8 +22,9 @@ spring and run-length fields are not used) and run in this process in chunks of 
 sample (``md.n_sample`` steps), with the same per-contact rho and v profiles as the stick-slip
 runs (:mod:`stickslip.orchestrate.snapshot`, :mod:`stickslip.orchestrate.profiles`). LAMMPS
 restores a restart file's contact history only into the first granular pair style of a
-process, so a scene runs in a process of its own (``stickslip calibration-run``, which
-:mod:`stickslip.campaigns.calibrate` starts per run); its step 0 checks that the packing's
+process, so a scene runs in a process of its own (a
+:class:`~stickslip.orchestrate.jobs.SceneJob`, which :mod:`stickslip.campaigns.calibrate`
+starts per run); its step 0 checks that the packing's
 tangential forces came back.
 
 **Restarting.** A calibration run writes its run file once, complete, at its end; it keeps
@@ -63,8 +64,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -80,6 +79,7 @@ from stickslip.core.runformat import Profiles, Run, Series, write_run
 from stickslip.core.validation import ParameterError, in_range, raise_problems
 from stickslip.orchestrate.decks import TEMPLATES
 from stickslip.orchestrate.engine import Engine, LammpsError
+from stickslip.orchestrate.jobs import SceneJob, run_job
 from stickslip.orchestrate.packing import Packing, ensure_packing, packing_key
 from stickslip.orchestrate.parameters import (
     GRAIN_DISC_DENSITY,
@@ -491,7 +491,7 @@ def _start(eng: Engine, scene: Scene, packing: Packing, folder: str) -> tuple[st
             f"the contacts' tangential forces sum to {restored:.6g} after reading the packing "
             f"{packing.folder}, {written:.6g} when it was written: LAMMPS did not restore the "
             "contact history (it does so only into the first granular pair style of a "
-            "process: run one calibration scene per process, as stickslip calibration-run does)",
+            "process: run one calibration scene per process, as a SceneJob does)",
             "read_restart",
         )
     return deck, fraction
@@ -708,30 +708,20 @@ def run_scene_to_file(
     return run
 
 
-def calibration_command(scene_file: str | Path, out: str | Path, cache: str | None) -> list[str]:
-    """The command line of ``stickslip calibration-run`` for a scene's JSON file (quiet)."""
-    argv = [sys.executable, "-m", "stickslip.cli", "calibration-run", str(scene_file)]
-    argv += ["--out", str(out), "--quiet"]
-    return argv + (["--cache", str(cache)] if cache else [])
-
-
 def run_in_process(scene: Scene, out: str | Path, cache: str | None = None) -> float:
-    """Run ``scene`` into ``out`` in a process of its own (``stickslip calibration-run``,
-    the scene's JSON written beside the run file as ``OUT.scene.json``); returns the wall
-    time [s].
+    """Run ``scene`` into ``out`` in a process of its own (a :class:`~stickslip.orchestrate.
+    jobs.SceneJob`; the scene's JSON is also written beside the run file as
+    ``OUT.scene.json``); returns the wall time [s].
 
     Raises
     ------
     RuntimeError
-        If the process fails; the message holds the end of its standard error.
+        If the process fails (:class:`~stickslip.orchestrate.jobs.JobFailed`); the message
+        holds the end of its standard error.
     """
     out = Path(out)
-    scene_file = write_text_atomic(out.with_suffix(".scene.json"), scene_to_json(scene))
+    text = scene_to_json(scene)
+    write_text_atomic(out.with_suffix(".scene.json"), text)
     start = time.perf_counter()
-    done = subprocess.run(
-        calibration_command(scene_file, out, cache), capture_output=True, text=True
-    )
-    if done.returncode != 0:
-        tail = " ".join(done.stderr.strip().splitlines()[-3:])
-        raise RuntimeError(f"stickslip calibration-run {scene_file} failed: {tail}")
+    run_job(SceneJob(text, str(out), cache), f"calibration scene {scene.kind} into {out}")
     return time.perf_counter() - start

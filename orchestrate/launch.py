@@ -1,12 +1,13 @@
-"""One MD run as a process: its command line, the MPI relaunch, signals, the run file.
+"""One MD run in its process: the parameters of a continued run, the MPI relaunch, signals,
+the run file.
 
-``stickslip md`` (:mod:`stickslip.cli.md`) parses its options and calls :func:`run_to_file`;
-campaigns that need an MD run start that command in a process of its own
-(:func:`md_command`, :func:`run_in_process`), since LAMMPS restores a restart file's contact
-history only into the first granular pair style of a process.
+:func:`stickslip.orchestrate.jobs.execute` (the process of an MD job, and ``stickslip md``)
+resolves the parameters (:func:`resolve`) and calls :func:`run_to_file`; a job runs in a
+process of its own, since LAMMPS restores a restart file's contact history only into the
+first granular pair style of a process.
 
-``np > 1`` runs on that many MPI ranks: the command starts itself again under the ``mpirun``
-of the ``mpich`` wheel, and every rank drives its part of one LAMMPS run; ``threads > 1``
+``np > 1`` runs on that many MPI ranks: the process starts its job again under the
+``mpirun`` of the ``mpich`` wheel, and every rank drives its part of one LAMMPS run; ``threads > 1``
 uses OpenMP threads per rank. Long runs write checkpoints (restart files beside the run file,
 :mod:`stickslip.orchestrate.checkpoint`) every ``restart_every`` steps; SIGINT or SIGTERM ends
 a run at the next chunk with a checkpoint and exit status 128 + the signal's number; a run
@@ -51,65 +52,6 @@ HOOK_WAIT_S = 120.0  # longest wait for the stop signal to come back to rank 0 [
 RESTART_EVERY = 200_000  # steps between checkpoints: ~16 time units at the default dt
 # parameters that a run from a saved state takes from it: the packing, the plate, the spring
 KEPT_FROM_STATE = (*MDParameters.PACKING_FIELDS, "kappa", "preload", "Delta_start")
-
-MD_OPTIONS = {
-    # option: (attribute, type, help)
-    "--V0": ("V0", float, "pulling speed [sqrt(g d_p)]"),
-    "--m": ("m", float, "plate mass per unit length M/Lx [m_p/d_p]"),
-    "--kappa": ("kappa", float, "spring stiffness per unit length K/Lx [m_p g/d_p^2]"),
-    "--preload": ("preload", float, "initial spring force, fraction of the plate weight"),
-    "--grains": ("grains", int, "number of grains"),
-    "--Lx": ("Lx", float, "box length, periodic in x [d_p]"),
-    "--polydispersity": ("polydispersity", float, "diameters uniform in [1-w, 1+w]"),
-    "--kn": ("kn", float, "normal contact stiffness [m_p g/d_p]"),
-    "--kt-ratio": ("kt_ratio", float, "kt/kn"),
-    "--gamma-n": ("gamma_n", float, "normal damping [sqrt(g/d_p)]"),
-    "--gamma-t-ratio": ("gamma_t_ratio", float, "gamma_t/gamma_n"),
-    "--mu": ("mu", float, "Coulomb friction coefficient"),
-    "--dt": ("dt", float, "time step [sqrt(d_p/g)]; above t_c/25 (the energy bound) refused"),
-    "--dt-factor": ("dt_factor", float, "default time step t_c/dt-factor, dt-factor >= 25"),
-    "--t-end": ("t_end", float, "length of the sheared run [sqrt(d_p/g)]"),
-    "--seed": ("seed", int, "seed of the pouring"),
-    "--V-tr": ("V_tr", float, "slip threshold stored for the analysis [sqrt(g d_p)]"),
-    "--V-tr-off": ("V_tr_off", float, "end-of-slip threshold stored for the analysis"),
-    "--series-interval": ("series_interval", float, "time between series samples"),
-    "--sample-interval": ("sample_interval", float, "time between contact samples"),
-    "--profile-interval": ("profile_interval", float, "time between stored profiles"),
-    "--bin-width": ("bin_width", float, "profile bin height [d_p]"),
-    "--dump-interval": (
-        "dump_interval",
-        float,
-        "write the atoms to a LAMMPS dump trajectory every this much time, a whole number "
-        "of sample intervals (md: RUN.lammpsdump beside --out; deck: trajectory.lammpsdump; "
-        "read with stickslip analyze RUN.h5 --trajectory); 0: none",
-    ),
-    "--pour-fraction": ("pour_fraction", float, "area fraction of the poured cloud"),
-    "--ke-tol": ("ke_tol", float, "settled below this kinetic energy per grain [m_p g d_p]"),
-    "--settle-chunk": ("settle_chunk", float, "time between settling checks"),
-    "--settle-chunks": ("settle_chunks", int, "most settling checks per stage"),
-}
-"""The options of one MD run, one per :class:`MDParameters` field a user sets."""
-
-
-def options_for(p: MDParameters) -> list[str]:
-    """The ``stickslip md`` (or ``deck``) options that give the parameters ``p``."""
-    argv = []
-    for option, (attr, _, _) in MD_OPTIONS.items():
-        if getattr(p, attr) is not None:
-            argv += [option, repr(getattr(p, attr))]
-    return argv
-
-
-def md_command(*args: str) -> list[str]:
-    """The command line of ``stickslip md ARGS`` run by this Python."""
-    return [sys.executable, "-m", "stickslip.cli", "md", *args]
-
-
-def run_in_process(args: list[str], what: str) -> None:
-    """Run ``stickslip md ARGS`` in a process of its own; raise RuntimeError if it fails."""
-    done = subprocess.run(md_command("--quiet", *args), capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"stickslip md ({what}) failed: {done.stderr.strip()}")
 
 
 def trajectory_path(out: Path) -> Path:
@@ -301,10 +243,11 @@ def _end_with_parent() -> None:
 
 @dataclass(frozen=True)
 class Launch:
-    """How one ``stickslip md`` process runs: everything but the physics.
+    """How one MD process runs: everything but the physics.
 
-    ``argv`` is the command's own argument list (after ``stickslip``), which the MPI ranks
-    are started with again; ``say`` prints progress lines (rank 0, unless quiet).
+    ``relaunch`` is what the MPI ranks run (``python -m`` and its arguments: the job's
+    worker, :mod:`stickslip.orchestrate.jobs`); ``command`` the line the run file keeps as
+    what asked for it.
     """
 
     out: Path
@@ -316,13 +259,14 @@ class Launch:
     resume: bool = False
     from_state: bool = False
     quiet: bool = False
-    argv: tuple[str, ...] = ()
+    relaunch: tuple[str, ...] = ()
+    command: str = ""
 
 
 def _launch_ranks(launch: Launch, signals: StopSignals) -> int:
-    """Run this command again under mpirun on ``launch.np`` ranks; its exit status."""
+    """Run this process's job again under mpirun on ``launch.np`` ranks; its exit status."""
     command = [str(Path(sys.executable).parent / "mpirun"), "-np", str(launch.np)]
-    command += [sys.executable, "-m", "stickslip.cli", *launch.argv]
+    command += [sys.executable, "-m", *launch.relaunch]
     env = None
     if os.environ.get(TEST_SIGNAL_HOOK):  # the test hook's "launcher" target: this process
         env = {**os.environ, LAUNCHER_PID: str(os.getpid())}
@@ -387,7 +331,7 @@ def run_to_file(
                 raise ParameterError([f"np = {launch.np}, but this run has {mpi.size()} MPI ranks"])
             root = mpi.rank() == 0
             progress = None if launch.quiet or not root else Progress("md")
-            command = " ".join(["stickslip", *launch.argv])
+            command = launch.command
             trajectory = trajectory_path(out.resolve())
             partial = trajectory.with_name(f".{trajectory.name}.partial")
 

@@ -55,7 +55,7 @@ import hashlib
 import json
 import math
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field, fields
 
 from stickslip.core.grains import WALL_DIAMETER
 from stickslip.core.paper import PLATE_MASS, PULLING_SPEED, SPRING_CONSTANT
@@ -102,6 +102,12 @@ def collision_time(kn: float, gamma_n: float, m_eff: float) -> float:
     if omega_sq <= 0:
         return math.inf
     return math.pi / math.sqrt(omega_sq)
+
+
+def _help(text: str) -> dict:
+    """A field's metadata: its help text (with units), which makes it a setting users give
+    (:func:`settable_fields`: the command line's options are made from these)."""
+    return {"help": text}
 
 
 @dataclass(frozen=True)
@@ -169,33 +175,58 @@ class MDParameters:
         (``stickslip md --from-state``) [d_p]; None: set by ``preload``, which must then be 0.
     """
 
-    V0: float = PULLING_SPEED
-    m: float = PLATE_MASS
-    kappa: float = SPRING_CONSTANT
-    preload: float = 0.0
-    grains: int = 3000
-    Lx: float = 100.0
-    polydispersity: float = 0.2
-    kn: float = 2.0e5
-    kt_ratio: float = 2.0 / 7.0
-    gamma_n: float = 50.0
-    gamma_t_ratio: float = 0.5
-    mu: float = 0.5
-    dt: float | None = None
-    dt_factor: float = 50.0
-    t_end: float = 100.0
-    seed: int = 1
-    V_tr: float = 0.02
-    V_tr_off: float = 0.005
-    series_interval: float = 0.01
-    sample_interval: float = 0.08
-    profile_interval: float = 0.4
-    bin_width: float = 1.0
-    dump_interval: float = 0.0
-    pour_fraction: float = 0.2
-    ke_tol: float = 1.0e-6
-    settle_chunk: float = 2.0
-    settle_chunks: int = 100
+    V0: float = field(default=PULLING_SPEED, metadata=_help("pulling speed [sqrt(g d_p)]"))
+    m: float = field(
+        default=PLATE_MASS, metadata=_help("plate mass per unit length M/Lx [m_p/d_p]")
+    )
+    kappa: float = field(
+        default=SPRING_CONSTANT,
+        metadata=_help("spring stiffness per unit length K/Lx [m_p g/d_p^2]"),
+    )
+    preload: float = field(
+        default=0.0, metadata=_help("initial spring force, fraction of the plate weight")
+    )
+    grains: int = field(default=3000, metadata=_help("number of grains"))
+    Lx: float = field(default=100.0, metadata=_help("box length, periodic in x [d_p]"))
+    polydispersity: float = field(default=0.2, metadata=_help("diameters uniform in [1-w, 1+w]"))
+    kn: float = field(default=2.0e5, metadata=_help("normal contact stiffness [m_p g/d_p]"))
+    kt_ratio: float = field(default=2.0 / 7.0, metadata=_help("kt/kn"))
+    gamma_n: float = field(default=50.0, metadata=_help("normal damping [sqrt(g/d_p)]"))
+    gamma_t_ratio: float = field(default=0.5, metadata=_help("gamma_t/gamma_n"))
+    mu: float = field(default=0.5, metadata=_help("Coulomb friction coefficient"))
+    dt: float | None = field(
+        default=None,
+        metadata=_help("time step [sqrt(d_p/g)]; above t_c/25 (the energy bound) refused"),
+    )
+    dt_factor: float = field(
+        default=50.0, metadata=_help("default time step t_c/dt-factor, dt-factor >= 25")
+    )
+    t_end: float = field(default=100.0, metadata=_help("length of the sheared run [sqrt(d_p/g)]"))
+    seed: int = field(default=1, metadata=_help("seed of the pouring"))
+    V_tr: float = field(
+        default=0.02, metadata=_help("slip threshold stored for the analysis [sqrt(g d_p)]")
+    )
+    V_tr_off: float = field(
+        default=0.005, metadata=_help("end-of-slip threshold stored for the analysis")
+    )
+    series_interval: float = field(default=0.01, metadata=_help("time between series samples"))
+    sample_interval: float = field(default=0.08, metadata=_help("time between contact samples"))
+    profile_interval: float = field(default=0.4, metadata=_help("time between stored profiles"))
+    bin_width: float = field(default=1.0, metadata=_help("profile bin height [d_p]"))
+    dump_interval: float = field(
+        default=0.0,
+        metadata=_help(
+            "write the atoms to a LAMMPS dump trajectory every this much time, a whole number "
+            "of sample intervals (md: RUN.lammpsdump beside --out; deck: "
+            "trajectory.lammpsdump; read with stickslip analyze RUN.h5 --trajectory); 0: none"
+        ),
+    )
+    pour_fraction: float = field(default=0.2, metadata=_help("area fraction of the poured cloud"))
+    ke_tol: float = field(
+        default=1.0e-6, metadata=_help("settled below this kinetic energy per grain [m_p g d_p]")
+    )
+    settle_chunk: float = field(default=2.0, metadata=_help("time between settling checks"))
+    settle_chunks: int = field(default=100, metadata=_help("most settling checks per stage"))
     Delta_start: float | None = None
 
     def __post_init__(self) -> None:
@@ -587,3 +618,14 @@ def _integer(name: str, value: object, low: int, high: int) -> str | None:
     if isinstance(value, bool) or not isinstance(value, int):
         return f"{name} = {value!r} is not an integer; valid range [{low}, {high}]"
     return in_range(name, value, low, high)
+
+
+def settable_fields() -> list[tuple[str, type, str]]:
+    """The :class:`MDParameters` fields a user sets, in order: (name, type, help text), the
+    type int or float (None allowed where the default is None)."""
+    found = []
+    for f in fields(MDParameters):
+        if "help" in f.metadata:
+            kind = int if str(f.type).split("|")[0].strip() == "int" else float
+            found.append((f.name, kind, f.metadata["help"]))
+    return found

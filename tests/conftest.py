@@ -12,7 +12,8 @@ import matplotlib
 import numpy as np
 import pytest
 
-from stickslip.orchestrate.launch import TEST_SIGNAL_HOOK, options_for
+from stickslip.cli.md import options_for
+from stickslip.orchestrate.launch import TEST_SIGNAL_HOOK
 from stickslip.orchestrate.parameters import MDParameters
 
 matplotlib.use("Agg")

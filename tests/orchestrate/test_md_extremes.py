@@ -47,10 +47,10 @@ import pytest
 from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 
+from stickslip.cli.md import MD_OPTIONS, options_for
 from stickslip.core.grains import WALL_DIAMETER
 from stickslip.core.runformat import read_run
 from stickslip.core.validation import ParameterError
-from stickslip.orchestrate.launch import MD_OPTIONS, options_for
 from stickslip.orchestrate.parameters import DT_LIMIT_FACTOR, MDParameters
 
 pytestmark = pytest.mark.usefixtures("lammps")  # skipped without LAMMPS, failed in CI

@@ -15,8 +15,8 @@ import sys
 
 import pytest
 
+from stickslip.cli.md import options_for
 from stickslip.core.runformat import read_run
-from stickslip.orchestrate.launch import options_for
 from stickslip.orchestrate.packing import ensure_packing
 from stickslip.orchestrate.parameters import MDParameters
 

@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from stickslip.cli import main
+from stickslip.cli.md import options_for
 from stickslip.core import mobilisation
 from stickslip.core.runformat import read_run
 from stickslip.orchestrate.engine import Engine, LammpsError
-from stickslip.orchestrate.launch import options_for
 from stickslip.orchestrate.packing import ensure_packing, find_packing
 from stickslip.orchestrate.parameters import MDParameters
 

@@ -28,8 +28,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from stickslip.cli.md import options_for
 from stickslip.core.runformat import read_run
-from stickslip.orchestrate.launch import options_for
 from stickslip.orchestrate.parameters import MDParameters
 
 GOLDEN = Path(__file__).parent / "data" / "md_unchanged.npz"
