@@ -50,14 +50,11 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from stickslip.campaigns.sweep import check_backend
-from stickslip.campaigns.sweep_dask import connect
+from stickslip.campaigns.backend import as_finished, check_backend
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import RunFileError, read_run, remove_temporaries
 from stickslip.core.validation import raise_problems
@@ -196,34 +193,6 @@ def _prepare(md_json: str, cache: str | None) -> str | None:
     return None
 
 
-@contextmanager
-def _backend(jobs: int | None, scheduler: str | None, workers: int | None) -> Iterator[Callable]:
-    """``each(function, work)``: the calls ``function(*args)`` for every ``args`` of
-    ``work``, in the process pool or on the Dask cluster, yielded as (index, future) in the
-    order they finish."""
-    if scheduler is None:
-        with ProcessPoolExecutor(max_workers=jobs or os.cpu_count() or 1) as pool:
-
-            def each(function, work):
-                futures = {pool.submit(function, *args): i for i, args in enumerate(work)}
-                for future in as_completed(futures):
-                    yield futures[future], future
-
-            yield each
-        return
-    from distributed import as_completed as finished
-
-    with connect(scheduler, workers) as client:
-
-        def each(function, work):
-            futures = [client.submit(function, *args, pure=False) for args in work]
-            index = {f.key: i for i, f in enumerate(futures)}
-            for future in finished(futures):
-                yield index[future.key], future
-
-        yield each
-
-
 @dataclass
 class CampaignResult:
     """The runs of a campaign: each run's file (by name), what was reused, what failed."""
@@ -246,7 +215,7 @@ def run_campaign(
 ) -> CampaignResult:
     """Bring every run of ``runs`` to a complete file in ``folder/runs`` (reusing those there).
 
-    Backends as the sweeps' (:func:`stickslip.campaigns.sweep.check_backend`): a process pool
+    Backends as every campaign's (:mod:`stickslip.campaigns.backend`): a process pool
     of ``jobs`` processes (default: the cores), or ``scheduler`` ("local" with ``workers``
     processes, or an address). ``say`` gets a line as each run ends. A run that fails is
     recorded in the result with its message; the others go on.
@@ -280,28 +249,28 @@ def run_campaign(
     for r in todo:
         packings.setdefault(packing_key(r.scene.md), []).append(r)
     start = time.perf_counter()
-    with _backend(jobs, scheduler, workers) as each:
-        keys = list(packings)
-        work = [(json.dumps(asdict(packings[key][0].scene.md)), cache) for key in keys]
-        for done, (i, future) in enumerate(each(_prepare, work), 1):
-            failure, elapsed = future.result(), time.perf_counter() - start
-            state = f"failed: {failure}" if failure else "ready"
-            say(f"packing {keys[i]} {state} ({done}/{len(work)}), {elapsed:.0f} s")
-            if failure:
-                for r in packings[keys[i]]:
-                    result.failed[r.name] = f"its packing failed: {failure}"
-        todo = [r for r in todo if r.name not in result.failed]
-        say(f"{len(todo)} runs, about {estimated_cost(todo):.0f} s of work (one after the other)")
-        work = [(r.scene, str(result.paths[r.name]), cache) for r in todo]
-        for done, (i, future) in enumerate(each(run_in_process, work), 1):
-            name = todo[i].name
-            try:
-                result.wall_time_s[name] = future.result()
-                state = f"{result.wall_time_s[name]:.0f} s"
-            except RuntimeError as err:
-                result.failed[name] = str(err)
-                state = f"failed: {err}"
-            say(f"{done}/{len(todo)} {name}: {state} ({time.perf_counter() - start:.0f} s in all)")
+    backend = {"jobs": jobs, "scheduler": scheduler, "workers": workers}
+    keys = list(packings)
+    work = [(json.dumps(asdict(packings[key][0].scene.md)), cache) for key in keys]
+    for done, (i, future) in enumerate(as_finished(_prepare, work, **backend), 1):
+        failure, elapsed = future.result(), time.perf_counter() - start
+        state = f"failed: {failure}" if failure else "ready"
+        say(f"packing {keys[i]} {state} ({done}/{len(work)}), {elapsed:.0f} s")
+        if failure:
+            for r in packings[keys[i]]:
+                result.failed[r.name] = f"its packing failed: {failure}"
+    todo = [r for r in todo if r.name not in result.failed]
+    say(f"{len(todo)} runs, about {estimated_cost(todo):.0f} s of work (one after the other)")
+    work = [(r.scene, str(result.paths[r.name]), cache) for r in todo]
+    for done, (i, future) in enumerate(as_finished(run_in_process, work, **backend), 1):
+        name = todo[i].name
+        try:
+            result.wall_time_s[name] = future.result()
+            state = f"{result.wall_time_s[name]:.0f} s"
+        except RuntimeError as err:
+            result.failed[name] = str(err)
+            state = f"failed: {err}"
+        say(f"{done}/{len(todo)} {name}: {state} ({time.perf_counter() - start:.0f} s in all)")
     remove_temporaries(folder / "runs")  # left by writers killed mid-write; none runs now
     return result
 

@@ -25,7 +25,6 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable, Mapping
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -37,6 +36,7 @@ from stickslip.analysis.joint import joint_test, slip_vectors
 from stickslip.analysis.observables import CROSSCHECK, get
 from stickslip.analysis.slips import SLIDING_REGIMES, detect_slips
 from stickslip.campaigns import registry
+from stickslip.campaigns.backend import as_finished
 from stickslip.campaigns.ensemble import member_runs
 from stickslip.campaigns.tradeoff import stick_slip_t_end
 from stickslip.continuum.parameters import ContinuumParameters, Noise
@@ -368,18 +368,13 @@ def _model_runs(runs: dict, slips: int, max_t_end: float, jobs: int, store, say)
             (V0, kappa), column = key[:2]
             say(f"V0 = {V0:g}, kappa = {kappa:g}: {column} done")
 
-    todo = {key: run for key, run in runs.items() if key not in done}
-    if jobs <= 1:
-        for key, (model, p, seed, settings, rate) in todo.items():
-            finished(key, model_estimates(model, p, slips, max_t_end, seed, settings, rate))
-    elif todo:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {
-                pool.submit(model_estimates, model, p, slips, max_t_end, seed, settings, rate): key
-                for key, (model, p, seed, settings, rate) in todo.items()
-            }
-            for future in as_completed(futures):
-                finished(futures[future], future.result())
+    todo = [key for key in runs if key not in done]
+    work = [
+        (model, p, slips, max_t_end, seed, settings, rate)
+        for model, p, seed, settings, rate in (runs[key] for key in todo)
+    ]
+    for i, future in as_finished(model_estimates, work, jobs=max(jobs, 1)):
+        finished(todo[i], future.result())
     return {key: done[key] for key in runs}
 
 

@@ -24,10 +24,10 @@ import json
 import os
 import time
 from collections.abc import Callable, Mapping
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+from stickslip.campaigns.backend import as_finished
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import Run, RunFileError, read_run
 from stickslip.core.validation import ParameterError, in_range, positive, raise_problems
@@ -165,16 +165,8 @@ def run_ensemble(
     ranks = ranks_per_member(len(spec.seeds)) if scheduler is None else 1
     start = time.perf_counter()
     work = [(spec, str(folder), seed, segments, ranks) for seed in spec.seeds]
-    if scheduler is not None:
-        from stickslip.campaigns.sweep_dask import connect
-
-        with connect(scheduler, workers) as client:
-            ran = client.gather([client.submit(run_member, *w, pure=False) for w in work])
-    elif jobs == 1:
-        ran = [run_member(*w) for w in work]
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            ran = list(pool.map(run_member, *zip(*work, strict=True)))
+    backend = {"jobs": None if scheduler else jobs, "scheduler": scheduler, "workers": workers}
+    ran = [future.result() for _, future in as_finished(run_member, work, **backend)]
     say(
         f"{len(spec.seeds)} seeds x {segments} segments of {spec.t_segment:g}: "
         f"{sum(ran)} segments run, {time.perf_counter() - start:.0f} s"

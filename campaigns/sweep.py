@@ -44,7 +44,8 @@ import numpy as np
 from stickslip.analysis import load_run
 from stickslip.analysis.slips import slip_statistics
 from stickslip.campaigns import registry
-from stickslip.campaigns.sweep_dask import LOCAL, connect, run_on_cluster
+from stickslip.campaigns.backend import check_backend
+from stickslip.campaigns.sweep_dask import connect, run_on_cluster
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.core.keys import content_key
 from stickslip.core.paper import NOISE_RATE
@@ -292,28 +293,6 @@ def _chain_task(args):
     return run_chain(
         spec, folder, kappa, direction, values, lambda row, reused: finished.put((row, reused))
     )
-
-
-def check_backend(jobs: int | None, scheduler: str | None, workers: int | None) -> None:
-    """Raise :class:`ParameterError` unless the backend options fit together."""
-    problems = [
-        None if jobs is None else in_range("jobs", jobs, 1, 4096),
-        None if workers is None else in_range("workers", workers, 1, 4096),
-    ]
-    if scheduler is not None and jobs is not None:
-        problems.append(
-            f"jobs = {jobs} sets the local process pool; with scheduler = {scheduler!r} the "
-            "cluster's workers run the points (--workers N with --scheduler local)"
-        )
-    if workers is not None and scheduler != LOCAL:
-        problems.append(
-            f"workers = {workers} applies only to scheduler = {LOCAL!r} (a cluster started "
-            "with dask scheduler / dask worker brings its own workers; the process pool "
-            "takes --jobs)"
-        )
-    if scheduler is not None and not scheduler.strip():
-        problems.append(f"scheduler = {scheduler!r} is empty; give {LOCAL!r} or HOST:PORT")
-    raise_problems(problems)
 
 
 def run_sweep(

@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from stickslip.cli.md import MD_OPTIONS
+from stickslip.cli.options import add_backend
 from stickslip.core.validation import ParameterError, in_range, raise_problems
 
 GRAIN_AND_CONTACT_OPTIONS = (
@@ -38,9 +39,9 @@ time step and the packing's seed); the scenes set the rest."""
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
+    from stickslip.campaigns.backend import check_backend
     from stickslip.campaigns.calibrate import default_runs, run_campaign
     from stickslip.campaigns.calibration_fit import fit_campaign, print_constants
-    from stickslip.campaigns.sweep import check_backend
     from stickslip.core.mobilisation import TOLERANCES
 
     settings = {
@@ -138,14 +139,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     c.add_argument(
         "--quick", action="store_true", help="a smoke version: 200 grains, short runs (minutes)"
     )
-    c.add_argument("--jobs", type=int, default=None, help="runs at once (default: the cores)")
-    c.add_argument(
-        "--scheduler",
-        default=None,
-        help="run on a Dask cluster: 'local' or the scheduler's address (its workers see --out "
-        "and --cache at the same paths)",
-    )
-    c.add_argument("--workers", type=int, default=None, help="--scheduler local: worker processes")
+    add_backend(c, "MD runs")
     c.add_argument("--cache", default=None, help="packing cache folder")
     c.add_argument(
         "--sliding-tolerance",

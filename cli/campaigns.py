@@ -13,6 +13,7 @@ from pathlib import Path
 
 from stickslip.campaigns import registry
 from stickslip.cli.options import (
+    add_backend,
     add_model_options,
     add_params,
     add_physics,
@@ -297,31 +298,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     w.add_argument("--cycles", type=int, default=3, help="slip cycles per point (default 3)")
     w.add_argument("--t-min", type=float, default=0.0, help="least run length per point")
-    backend = w.add_argument_group(
-        "where the points run (default: a local process pool, which needs no extra "
-        "package and starts at once; a Dask cluster spreads the points over many machines)"
-    )
-    backend.add_argument(
-        "--jobs",
-        type=int,
-        default=None,
-        help="process pool: chains run side by side (default: the cores)",
-    )
-    backend.add_argument(
-        "--scheduler",
-        default=None,
-        metavar="ADDRESS",
-        help="run each point as a task on a Dask cluster (pip install 'stickslip[cluster]'): "
-        "'local' starts one on this machine, else the scheduler's address (tcp://HOST:8786) "
-        "of a cluster started with dask scheduler / dask worker whose workers see --out at "
-        "the same path (default: none, the process pool)",
-    )
-    backend.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        help="--scheduler local: worker processes (default: the cores)",
-    )
+    add_backend(w, "chains (each point a task on a cluster)")
     w.add_argument(
         "--md",
         nargs="+",
@@ -342,7 +319,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         help="MD run file at V0 = 0.01 to use (default: a small run is made)",
     )
     f.add_argument("--md-run-fast", default=None, help="MD run file at V0 = 0.1 to use")
-    f.add_argument("--jobs", type=int, default=None, help="parallel sweep chains")
+    add_backend(f, "sweep chains", cluster=False)
     f.add_argument("--quiet", action="store_true", help="no progress")
     f.set_defaults(func=cmd_figures)
 
@@ -377,9 +354,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         "runs/scenes/NAME-KEY of the current folder)",
     )
     s.add_argument("--seeds", type=int, default=None, help="MD: independent packings (default 2)")
-    s.add_argument("--jobs", type=int, default=None, help="MD: seeds run at once (the cores)")
-    s.add_argument("--scheduler", default=None, help="MD: a Dask cluster, as in sweep")
-    s.add_argument("--workers", type=int, default=None, help="MD: --scheduler local workers")
+    add_backend(s, "MD seeds")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     add_params(s)
     s.set_defaults(func=cmd_scene)
@@ -406,9 +381,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         "of the constants from the calibration's covariance (default 30; 0: one run at the "
         "constants)",
     )
-    x.add_argument(
-        "--jobs", type=int, default=None, help="continuum runs at once (default: the cores)"
-    )
+    add_backend(x, "continuum runs", cluster=False)
     x.add_argument("--out", required=True, help="folder for crosscheck.json, .md and the figure")
     x.add_argument("--quiet", action="store_true", help="no progress")
     add_params(x)

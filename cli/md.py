@@ -14,6 +14,7 @@ import json
 import sys
 from pathlib import Path
 
+from stickslip.cli.options import add_backend
 from stickslip.core.validation import ParameterError, in_range, one_of, raise_problems
 from stickslip.orchestrate.launch import RESTART_EVERY
 from stickslip.orchestrate.parameters import MDParameters, settable_fields
@@ -240,7 +241,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         help="run N packings (seeds --seed .. --seed + N - 1) side by side, --out their folder, "
         "and print their slips' pooled statistics (run again, it reuses and resumes them)",
     )
-    r.add_argument("--jobs", type=int, default=None, help="--seeds: runs at once (the cores)")
+    add_backend(r, "--seeds: MD runs", cluster=False)
     r.add_argument("--quiet", action="store_true", help="no progress or summary line")
     r.set_defaults(func=cmd_md)
 

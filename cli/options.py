@@ -49,6 +49,35 @@ def add_physics(parser: argparse.ArgumentParser, leave_out: tuple[str, ...] = ()
     add_params(group)
 
 
+def add_backend(parser: argparse.ArgumentParser, what: str, cluster: bool = True) -> None:
+    """Where a campaign's runs go (:mod:`stickslip.campaigns.backend`): ``--jobs`` of the
+    local process pool, and (``cluster``) ``--scheduler``, ``--workers`` of a Dask cluster;
+    ``what`` names what runs at once (chains, runs, seeds)."""
+    group = parser.add_argument_group(
+        "where the runs go (default: a local process pool; a Dask cluster spreads them over "
+        "machines)"
+    )
+    group.add_argument(
+        "--jobs", type=int, default=None, help=f"process pool: {what} at once (default: the cores)"
+    )
+    if not cluster:
+        return
+    group.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on a Dask cluster (pip install 'stickslip[cluster]'): 'local' starts one on "
+        "this machine, else the scheduler's address (tcp://HOST:8786) of a cluster whose "
+        "workers see the output folders at the same paths (default: none, the process pool)",
+    )
+    group.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="--scheduler local: worker processes (default: the cores)",
+    )
+
+
 def add_params(group) -> None:
     group.add_argument(
         "--params",

@@ -127,9 +127,7 @@ def steady_sliding(
     grid = DepthGrid.uniform(p.Ly, dy)
     if guess is not None and guess.y.size == grid.size:
         try:
-            rho, sigma = _newton(
-                p, grid, guess.rho, guess.sigma, 0.0, guess.rho, reaction=reaction
-            )
+            rho, sigma = _newton(p, grid, guess.rho, guess.sigma, 0.0, guess.rho, reaction=reaction)
             return _package(p, grid, rho, sigma)
         except SlidingSolveError:
             pass
