@@ -60,6 +60,7 @@ import os
 import socket
 import subprocess
 from dataclasses import dataclass, field
+from importlib import metadata
 from pathlib import Path
 
 import h5py
@@ -211,9 +212,11 @@ class Run:
 
 
 def package_version() -> str:
-    from stickslip import __version__
-
-    return __version__
+    """The installed stickslip's version ('' where it is not installed)."""
+    try:
+        return metadata.version("stickslip")
+    except metadata.PackageNotFoundError:
+        return ""
 
 
 def git_commit() -> str:
