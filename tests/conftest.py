@@ -29,12 +29,15 @@ REQUIRE_LAMMPS = "STICKSLIP_REQUIRE_LAMMPS"  # set (to 1) by .ci/run: no skip, a
 
 @pytest.fixture(scope="session")
 def lammps():
-    """LAMMPS loaded, or the test skipped with the reason (an installation without it); where
-    ``STICKSLIP_REQUIRE_LAMMPS`` is set, as in CI, a failed load fails the test instead."""
+    """LAMMPS loaded and its ``lmp`` executable found, or the test skipped with the reason (an
+    installation without them); where ``STICKSLIP_REQUIRE_LAMMPS`` is set, as in CI, a
+    failure fails the test instead."""
     from stickslip.orchestrate.lammps_loader import LammpsUnavailable, load_lammps
+    from stickslip.orchestrate.packing import lmp_executable
 
     try:
         load_lammps()
+        lmp_executable()  # stickslip md prepares its packings with it
     except LammpsUnavailable as err:  # pragma: no cover - depends on the installation
         if os.environ.get(REQUIRE_LAMMPS):
             pytest.fail(f"LAMMPS unavailable with {REQUIRE_LAMMPS} set: {err}")

@@ -162,8 +162,7 @@ def test_a_run_on_a_dask_cluster_writes_its_file_and_says_so(small, small_cache,
     """One short stress-cell run (the session's small packing) as a task of a local Dask
     cluster of one worker, in a process of its own (stickslip calibration-run)."""
     pytest.importorskip("distributed")
-    if not _calibration_run_registered():
-        pytest.skip("stickslip.cli does not register cli/calibrate.py (cli/__init__.py)")
+    assert _calibration_run_registered()
     md = replace(small, sample_interval=0.04, profile_interval=0.04)
     run = calibrate.CalibrationRun("uniform", StressCell(md=md, deltas=(0.1,), step_time=1.0))
     said = []

@@ -3,7 +3,7 @@
 import csv
 import os
 import signal
-import time
+import threading
 from pathlib import Path
 
 import pytest
@@ -57,7 +57,8 @@ class RunCounter(distributed.WorkerPlugin):
                 else:
                     os.write(fd, str(os.getpid()).encode())
                     os.close(fd)
-                    time.sleep(60)  # killed long before
+                    while True:  # held until the test's SIGKILL ends the worker (no clock)
+                        signal.pause()
             return real_run(spec, p, t_end, initial, path)
 
         def write_run(path, run):
@@ -89,8 +90,12 @@ def test_worker_killed_mid_point_runs_every_point_once(tmp_path, cluster):
     log.mkdir()
     with distributed.Client(cluster) as client:
         client.register_plugin(RunCounter(str(log)), name="run-counter")
-        killer = _kill_when_held(log)
-        run_sweep(SPEC, tmp_path / "dask", progress=False, scheduler=cluster.scheduler_address)
+        finished = threading.Event()
+        killer = _kill_when_held(log, finished)
+        try:
+            run_sweep(SPEC, tmp_path / "dask", progress=False, scheduler=cluster.scheduler_address)
+        finally:
+            finished.set()
         killed = killer()
         assert killed not in client.run(os.getpid).values()  # the nanny started a new one
     runs = sorted(p.name for p in log.glob("run-*"))
@@ -107,19 +112,16 @@ def test_worker_killed_mid_point_runs_every_point_once(tmp_path, cluster):
     assert table == _table(tmp_path / "pool")
 
 
-def _kill_when_held(log: Path):
-    """Start watching for the held point; returns a function that waits for the kill and
-    gives the killed process id."""
-    import threading
-
+def _kill_when_held(log: Path, finished: threading.Event):
+    """Start watching for the held point (until it is held, or the sweep has ``finished``
+    without holding one); returns a function that waits for the kill and gives the killed
+    process id."""
     killed = []
 
     def watch():
-        deadline = time.monotonic() + 30
         while not (log / "held").exists() or not (log / "held").read_text():
-            if time.monotonic() > deadline:
+            if finished.wait(0.02):  # the sweep ended: no point was held
                 return
-            time.sleep(0.02)
         pid = int((log / "held").read_text())
         os.kill(pid, signal.SIGKILL)
         killed.append(pid)

@@ -71,6 +71,11 @@ DY = 0.2  # the default grid's order of accuracy is tested elsewhere; keep examp
 GROWTH = 0.5  # the preload's growth rate, as a fraction of the largest, (2 rho_* - 1)/eps
 U_ONSET = 0.1  # the solid deficit 1 - rho at the plate by which a slip has started
 MIN_SLIPPED = 0.9  # the fraction of PDE examples that must slip (else the scene is wrong)
+MIN_RESTUCK = 0.2
+"""The fraction of the examples that slipped whose slip must end, the plate stuck and loaded
+again (the box holds pulling speeds at which the plate slides on: 29 of 38 PDE and 13 of 42
+reduced examples re-stuck with the default seeds); a model whose slips stopped ending would
+fall to 0."""
 # 1/beta, beta the implicit coefficient of a step (y - H = beta h f(y)), at the largest step
 # ratio the controllers allow: variable-step BDF2 at ratio 2 has beta = 3/5; BDF3 at ratio 1.8
 # (constant steps before) has beta = 0.472
@@ -381,6 +386,7 @@ def _report(capsys, model: str, outcomes: list[dict]) -> None:
             f"tolerance; steps up to {max(o['steps'] for o in outcomes):.2g} of their bound"
         )
     assert slipped >= MIN_SLIPPED * len(outcomes)
+    assert restuck >= MIN_RESTUCK * slipped, f"only {restuck} of {slipped} slips ended"
 
 
 # the plate slowed through V_tr on a still fluid layer with the spring compressed: the switch
@@ -605,13 +611,21 @@ def test_reduced_model_without_noise(box):
     assert check_reduced(run_reduced_example(p, 0.0, DEFAULT_XI_C, xi0=1e-300), p)["slipped"]
 
 
+CREEPING_CORNER = {"V0": 1e-5, "kappa": 50.0, "m": 5.0, "eps": 0.5}
+"""The one corner whose reduced model does not slip: the stiffest spring on the lightest plate
+at the slowest pull and the slowest front, whose linear layer creeps (Eq. 6) and unloads the
+spring below the solid's instability before the plate reaches V_tr."""
+
+
 @pytest.mark.parametrize("corner", CORNERS, ids=lambda c: "-".join(f"{v:g}" for v in c.values()))
 def test_reduced_box_corners(corner):
+    """Every corner but the creeping one slips; that one ends stuck and no longer growing."""
     p = _params(corner)
     xi_c = reduced_cut_off(p, PAPER_NOISE.rate)
     run = run_reduced_example(p, PAPER_NOISE.rate, xi_c)
     check_reduced(run, p)
-    check_reduced_slip(run, ReducedFrontModel(p, PAPER_NOISE.rate, xi_c))
+    slipped = check_reduced_slip(run, ReducedFrontModel(p, PAPER_NOISE.rate, xi_c))
+    assert slipped == (corner != CREEPING_CORNER)
 
 
 # --- the balance check itself ----------------------------------------------------------------

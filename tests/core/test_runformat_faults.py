@@ -280,6 +280,9 @@ def _flip_bytes(data, seed, trials, queue):
     queue.put(dict(outcomes))
 
 
+HANG = 600  # [s]: far beyond the reads' time on a loaded machine (seconds); a hang fails
+
+
 def test_changed_bytes_anywhere_are_detected(tmp_path, rng):
     """Checksums on every part of the file: a byte changed anywhere gives a RunFileError
     (or, where it hit padding, the same data), never other data, another exception or a
@@ -289,10 +292,10 @@ def test_changed_bytes_anywhere_are_detected(tmp_path, rng):
     queue = context.Queue()
     child = context.Process(target=_flip_bytes, args=(good, 20261213, 150, queue))
     child.start()
-    try:
-        outcomes = queue.get(timeout=30)
+    try:  # the outcome comes when the child is done; the limit only catches a hang
+        outcomes = queue.get(timeout=HANG)
     except queue_module.Empty:
-        pytest.fail("reading a corrupt file hung")
+        pytest.fail(f"reading a corrupt file hung (no outcome within {HANG} s)")
     finally:
         child.kill()
         child.join()

@@ -256,8 +256,7 @@ def test_a_quick_calibration_runs_and_fits_end_to_end(tmp_path):
     """``stickslip calibrate --quick`` (200 grains; ~1 minute with its packing): three runs,
     every constant of Eqs. 2-4 with a finite standard error in the calibration file, one
     figure per fit; started again, it reuses every run."""
-    if not _calibrate_registered():
-        pytest.skip("stickslip.cli does not register cli/calibrate.py (cli/__init__.py)")
+    assert _calibrate_registered()
     out, cache = tmp_path / "cal", tmp_path / "packings"
     command = [sys.executable, "-m", "stickslip.cli", "calibrate", "--quick", "--out", str(out)]
     command += ["--cache", str(cache), "--jobs", "2"]

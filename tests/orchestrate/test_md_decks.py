@@ -58,7 +58,7 @@ def test_cli_deck_writes_the_decks(tmp_path, capsys):
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.skipif(not LMP.exists(), reason="no lmp executable beside this Python")
+@pytest.mark.usefixtures("lammps")  # skipped without lmp, failed with STICKSLIP_REQUIRE_LAMMPS
 def test_rendered_decks_run_standalone_with_lmp_and_mpirun(tmp_path):
     p = MDParameters(V0=0.05, t_end=0.1, **SMALL)
     write_decks(p, tmp_path, outputs="files")
