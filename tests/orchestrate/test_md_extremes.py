@@ -23,14 +23,19 @@ Each parameter's simplest draw, which the search starts from and shrinks towards
 typical value (the small scene's kn, m, kappa and mu = 0.5), so that a failure shrinks to
 the parameter that makes it.
 
-A draw whose preparation and run would take more than a budget of atom-steps is skipped
-(``assume``), so the default run (``EXAMPLES`` draws, under a minute) stays short; the slow
-test searches longer (50 draws, 5 to 10 minutes) with a larger budget (which reaches kn of
-about 5e7), and ``STICKSLIP_MD_EXTREMES_EXAMPLES`` and ``STICKSLIP_MD_EXTREMES_BUDGET`` set
-its number of draws and its budget. The search is derandomized (the same draws every time)
-and keeps no database. What it found is kept as explicit examples (the MD's failures, each
-now refused by a rule in ``orchestrate/parameters.py`` with its measured reason there; and
-one run the test's own check had wrongly failed).
+A draw whose preparation and run would take more than a budget of atom-steps is shrunk to
+it: its layer to the fewest grains the box allows, then to the shortest box, and its run to
+a twentieth of a time unit (:func:`shrunk`); only a draw beyond the budget even so (a time
+step too small for any preparation: kn above about 1e8, or the lightest plates) is left
+out (``assume``), and the default run (``EXAMPLES`` draws and the explicit examples, about
+a minute) asserts that LAMMPS ran at least :data:`MIN_RAN` of them, the stiff and the light
+corners among them. The slow test searches longer (50 draws, 5 to 10 minutes) with a larger
+budget (which reaches kn of about 5e7), and ``STICKSLIP_MD_EXTREMES_EXAMPLES`` and
+``STICKSLIP_MD_EXTREMES_BUDGET`` set its number of draws and its budget. The search is
+derandomized (the same draws every time) and keeps no database. What it found is kept as
+explicit examples (the MD's failures, each now refused by a rule in
+``orchestrate/parameters.py`` with its measured reason there; and one run the test's own
+check had wrongly failed).
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ import math
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -56,8 +62,10 @@ from stickslip.orchestrate.parameters import DT_LIMIT_FACTOR, MDParameters
 pytestmark = pytest.mark.usefixtures("lammps")  # skipped without LAMMPS, failed in CI
 
 EXAMPLES = 16  # draws of the default run
+MIN_RAN = 8
+"""Draws (and explicit examples) that LAMMPS must run in the default search."""
 SLOW_EXAMPLES = int(os.environ.get("STICKSLIP_MD_EXTREMES_EXAMPLES", "50"))
-BUDGET = 2e8  # atom-steps of preparation and run per draw, default run (~10 s)
+BUDGET = 1.5e8  # atom-steps of preparation and run per draw, default run (~10 s)
 SLOW_BUDGET = float(os.environ.get("STICKSLIP_MD_EXTREMES_BUDGET", "1e9"))  # (~1 min)
 FIXED = {"ke_tol": 1e-5}  # the small scene's settling tolerance (preparation in seconds)
 
@@ -168,9 +176,33 @@ def check_run(p: MDParameters, folder: Path, cache: Path) -> None:
 
 
 DRAWS = itertools.count()
+RAN: list[MDParameters] = []  # what the default search ran
 
 
-def check_draw(box: dict, budget: float, tmp_root: Path, cache: Path) -> None:
+def fewest_grains(Lx: float) -> int:
+    """The fewest grains the box draws for a box of length ``Lx`` (the grains check's)."""
+    return math.ceil(2.0 * Lx * 0.8 / (math.pi / 4))
+
+
+def shrunk(p: MDParameters, budget: float) -> MDParameters | None:
+    """``p`` within ``budget`` atom-steps (module docstring), or None where even the smallest
+    layer and run are beyond it; the physics (contacts, plate, spring, step) is kept."""
+    for change in (
+        {},
+        {"grains": fewest_grains(p.Lx)},
+        {"grains": fewest_grains(10.0), "Lx": 10.0},
+        {"grains": fewest_grains(10.0), "Lx": 10.0, "t_end": min(p.t_end, 0.05)},
+    ):
+        try:
+            q = replace(p, **change)
+        except ParameterError:
+            continue
+        if atom_steps(q) <= budget:
+            return q
+    return None
+
+
+def check_draw(box: dict, budget: float, tmp_root: Path, cache: Path, ran: list) -> None:
     folder = tmp_root / f"draw-{next(DRAWS)}"
     folder.mkdir(parents=True)
     fields = fields_of(box)
@@ -180,9 +212,11 @@ def check_draw(box: dict, budget: float, tmp_root: Path, cache: Path) -> None:
         event("refused")
         check_refused(fields, err.problems, folder)
         return
-    assume(atom_steps(p) <= budget)
-    event("ran")
-    check_run(p, folder, cache)
+    small = shrunk(p, budget)
+    assume(small is not None)
+    event("ran" if small == p else "ran, shrunk to the budget")
+    check_run(small, folder, cache)
+    ran.append(small)
 
 
 # what the search found (each failed after the preparation had started; each now refused
@@ -242,7 +276,15 @@ CORNERS = [
      "kappa": 100.0, "V0": 10.0, "preload": 0.0, "t_end": 0.5, "seed": 1, "dt_fraction": None},
     {"grains": 100, "Lx": 10.0, "polydispersity": 0.0, "kn": 2e4, "mu": 0.0, "m": 1.0,
      "kappa": 1e-3, "V0": 10.0, "preload": 0.0, "t_end": 0.5, "seed": 2, "dt_fraction": None},
+    # the stiff corner within the budget: kn = 2e7, a hundred times the default, at the
+    # largest step, a deep layer shrunk to the budget
+    {"grains": 90, "Lx": 20.0, "polydispersity": 0.2, "kn": 2e7, "mu": 0.5, "m": 20.0,
+     "kappa": 2.7, "V0": 0.1, "preload": 0.5, "t_end": 0.3, "seed": 1, "dt_fraction": 1.0},
+    # the light corner: a plate of m = 0.006 (its disks lighter than a grain set the step)
+    {"grains": 42, "Lx": 20.0, "polydispersity": 0.2, "kn": 2e5, "mu": 0.5, "m": 0.006,
+     "kappa": 2.7, "V0": 1.0, "preload": 0.0, "t_end": 0.2, "seed": 1, "dt_fraction": None},
 ]  # fmt: skip
+STIFF, LIGHT = CORNERS[-2:]
 
 
 @pytest.fixture(scope="module")
@@ -269,7 +311,16 @@ def _with_examples(test):
 @given(box=boxes())
 def test_md_over_the_parameter_box(box, root):
     draws, cache = root
-    check_draw(box, BUDGET, draws, cache)
+    check_draw(box, BUDGET, draws, cache, RAN)
+
+
+def test_the_search_ran_lammps_on_enough_draws_and_both_corners():
+    """After the search above: LAMMPS ran at least MIN_RAN draws, the stiff and the light
+    corners among them (the explicit examples come first, so they count even when the
+    search above is run alone with -k)."""
+    assert len(RAN) >= MIN_RAN, f"LAMMPS ran {len(RAN)} draws"
+    kn = [p.kn for p in RAN]
+    assert STIFF["kn"] in kn and LIGHT["m"] in [p.m for p in RAN]
 
 
 @pytest.mark.slow
@@ -283,4 +334,4 @@ def test_md_over_the_parameter_box(box, root):
 @given(box=boxes())
 def test_md_over_the_parameter_box_longer(box, root):
     draws, cache = root
-    check_draw(box, SLOW_BUDGET, draws, cache)
+    check_draw(box, SLOW_BUDGET, draws, cache, [])
