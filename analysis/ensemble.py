@@ -31,6 +31,7 @@ def join_segments(segments: list[Run]) -> Run:
     prof_t = [prof.t] if prof is not None else []
     rho = [prof.rho] if prof is not None else []
     v = [prof.v] if prof is not None else []
+    counts = [prof.mobilisation] if prof is not None else []
     for seg in segments[1:]:
         s = seg.series
         columns["t"].append(s.t[1:] + t_off)
@@ -43,6 +44,7 @@ def join_segments(segments: list[Run]) -> Run:
             prof_t.append(seg.profiles.t + t_off)
             rho.append(seg.profiles.rho)
             v.append(seg.profiles.v)
+            counts.append(seg.profiles.mobilisation)
         t_off += float(s.t[-1])
         x_off += float(s.x[-1])
     series = Series(
@@ -51,8 +53,13 @@ def join_segments(segments: list[Run]) -> Run:
     )
     profiles = None
     if prof is not None:
+        joined = None if any(c is None for c in counts) else np.concatenate(counts)
         profiles = Profiles(
-            y=prof.y, t=np.concatenate(prof_t), rho=np.concatenate(rho), v=np.concatenate(v)
+            y=prof.y,
+            t=np.concatenate(prof_t),
+            rho=np.concatenate(rho),
+            v=np.concatenate(v),
+            mobilisation=joined,
         )
     return Run(
         model=first.model,

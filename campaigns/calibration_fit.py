@@ -63,7 +63,7 @@ from stickslip.core.calibration_file import (
 )
 from stickslip.core.mobilisation import TOLERANCES
 from stickslip.core.paper import NOISE_RATE
-from stickslip.core.runformat import Profiles, Run, read_run
+from stickslip.core.runformat import Profiles, Run, at_tolerance, read_run
 from stickslip.core.validation import ParameterError
 from stickslip.orchestrate.calibration import SLIDING_MODEL, STRESS_MODEL
 
@@ -183,15 +183,6 @@ def gapless(name: str, run: Run, say: Callable[[str], None]) -> Run:
     counts = None if prof.mobilisation is None else prof.mobilisation[ok]
     kept = Profiles(y=prof.y, t=prof.t[ok], rho=prof.rho[ok], v=prof.v[ok], mobilisation=counts)
     return replace(run, profiles=kept)
-
-
-def at_tolerance(run: Run, tolerance: float) -> Run:
-    """The run with its profiles' rho formed at the sliding ``tolerance``
-    (:meth:`stickslip.core.runformat.Profiles.rho_at`)."""
-    prof = run.profiles
-    if prof is None or tolerance == TOLERANCES[0]:
-        return run
-    return replace(run, profiles=replace(prof, rho=prof.rho_at(tolerance)))
 
 
 def leading_bins(profile: fits.SlidingProfile) -> fits.SlidingProfile:
@@ -781,11 +772,17 @@ def gate(out: Calibration, model: str, profiles, depths, sources, say) -> Gate:
         for r in rows
     )
     missing = "" if found.all() else f" (no steady state found at {int((~found).sum())} runs)"
+    paper = [
+        model_stress_ratio("sliding", {}, {}, prof.m, prof.V0, depths[name]) - prof.sigma / prof.m
+        for name, prof in profiles.items()
+    ]
+    reference = float(np.sqrt(np.nanmean(np.square(paper))))
     note = (
         f"sigma/m of steady sliding, model - MD: rms {rms_all:.3g} over {int(found.sum())} of "
         f"{len(rows)} runs{missing}, {rms_held:.3g} over the {int(held.sum())} held out; the "
         f"line: every run found and both rms at most {GATE_RMS:g}; model errors from "
-        f"{GATE_DRAWS} draws of the constants; {table}"
+        f"{GATE_DRAWS} draws of the constants; Eq. 2 at the paper's constants, for reference: "
+        f"rms {reference:.3g}; {table}"
     )
     say(f"gate of {model} {'passed' if passed else 'FAILED'}: {note.split('; ')[0]}")
     return Gate(

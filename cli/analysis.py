@@ -43,6 +43,18 @@ def _print_trajectory(path: str, summary: dict) -> None:
         print(f"{y:>7.3g} {v:>9.4f} {phi:>7.4f}")
 
 
+def run_files(given: list[str]) -> list[Path]:
+    """The run files to analyse as one: files as given (consecutive segments), or a folder's
+    ``segment*.h5`` in order (an ensemble member's), else its ``*.h5`` in name order."""
+    if len(given) == 1 and Path(given[0]).is_dir():
+        folder = Path(given[0])
+        found = sorted(folder.glob("segment*.h5")) or sorted(folder.glob("*.h5"))
+        if not found:
+            raise ParameterError([f"run = {given[0]!r} is a folder without run files (*.h5)"])
+        return found
+    return [Path(p) for p in given]
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from stickslip.analysis import load_run
     from stickslip.analysis.slips import slip_statistics
@@ -54,7 +66,13 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             raise ParameterError(
                 [f"profiles_out = {args.profiles_out!r} is a folder; give a file name (.json)"]
             )
-    run = load_run(args.run)
+    from stickslip.analysis.ensemble import join_segments
+    from stickslip.core.runformat import at_tolerance
+
+    files = run_files(args.run)
+    if args.trajectory is not None and len(files) > 1:
+        raise ParameterError(["--trajectory reads one run file; give one run"])
+    run = at_tolerance(join_segments([load_run(f) for f in files]), args.sliding_tolerance)
     profiles = None
     if args.trajectory is not None:  # first: it checks that the trajectory fits the run
         from stickslip.analysis.trajectory import run_layer_profiles
@@ -74,7 +92,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         if args.profiles_out is not None:
             from stickslip.core.atomic import write_text_atomic
 
-            record = profiles_record(profiles, {"run": args.run, "trajectory": args.trajectory})
+            record = profiles_record(profiles, {"run": args.run[0], "trajectory": args.trajectory})
             write_text_atomic(Path(args.profiles_out), json.dumps(json_ready(record)))
     if args.json:
         print(json.dumps(json_ready(stats), indent=2))
@@ -127,7 +145,20 @@ def cmd_report(args: argparse.Namespace) -> int:
 def add_subcommands(sub: argparse._SubParsersAction) -> None:
     """Add ``analyze``, ``compare`` and ``report``."""
     a = sub.add_parser("analyze", help="slip statistics of a run file")
-    a.add_argument("run", help="run file (HDF5)")
+    a.add_argument(
+        "run",
+        nargs="+",
+        help="run file (HDF5); several, or a folder of segment*.h5: consecutive segments "
+        "of one run (--resume, --from-state, an ensemble member), joined",
+    )
+    a.add_argument(
+        "--sliding-tolerance",
+        type=float,
+        default=1e-9,
+        metavar="TOL",
+        help="form rho of MD profiles at this tolerance: a contact slides at |F_t| >= (1 - TOL) "
+        "mu |F_n| (default 1e-9, the MD's own rule; others need runs with mobilisation counts)",
+    )
     a.add_argument("--json", action="store_true", help="print one JSON object")
     a.add_argument(
         "--running",

@@ -53,6 +53,7 @@ detected when read: reading anything that is not a complete run file of this sch
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import io
 import json
@@ -209,6 +210,21 @@ class Run:
     complete: bool = True
     attrs: dict = field(default_factory=dict)
     final_state: dict[str, np.ndarray] | None = None
+
+
+def at_tolerance(run: Run, tolerance: float) -> Run:
+    """The run with its profiles' rho formed at the sliding ``tolerance``
+    (:meth:`Profiles.rho_at`; the run itself where that is the stored rho's 1e-9).
+
+    Raises
+    ------
+    ParameterError
+        As :meth:`Profiles.rho_at`: another tolerance of profiles without mobilisation counts.
+    """
+    prof = run.profiles
+    if prof is None or tolerance == mobilisation.TOLERANCES[0]:
+        return run
+    return dataclasses.replace(run, profiles=dataclasses.replace(prof, rho=prof.rho_at(tolerance)))
 
 
 def package_version() -> str:

@@ -1,10 +1,14 @@
 """The stickslip command: constants, continuum runs, analysis, and bad input."""
 
 import json
+from pathlib import Path
 
 import pytest
 
+from stickslip.analysis.ensemble import join_segments
+from stickslip.analysis.slips import slip_statistics
 from stickslip.cli import main
+from stickslip.core.runformat import read_run
 
 
 def test_constants_are_computed(capsys):
@@ -114,3 +118,25 @@ def test_compare_two_models(tmp_path, capsys):
     assert rows["onset_stress_ratio_mean"]["relative_difference"][1] > 0.2
     assert main(["compare", *files]) == 0
     assert "| onset_stress_ratio_mean |" in capsys.readouterr().out
+
+
+DATA = Path(__file__).resolve().parents[2] / "data"
+SEGMENTS = DATA / "md_statistics" / "V0.01_kappa10" / "seed1"
+
+
+@pytest.mark.skipif(not SEGMENTS.is_dir(), reason="the committed MD statistics are not here")
+def test_analyze_joins_segments_given_as_files_or_a_folder(capsys):
+    """A run continued over segments is analysed as one: its folder, or its files in order,
+    give the joined run's slips (more than any one segment holds)."""
+    files = sorted(SEGMENTS.glob("segment*.h5"))
+    assert main(["analyze", str(SEGMENTS), "--json"]) == 0
+    folder = json.loads(capsys.readouterr().out)
+    assert main(["analyze", *map(str, files), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["n_slips"] == folder["n_slips"]
+    joined = join_segments([read_run(f) for f in files])
+    assert folder["n_slips"] == slip_statistics(joined)["n_slips"]
+    assert main(["analyze", str(files[0]), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["n_slips"] < folder["n_slips"]
+    # these runs predate the mobilisation counts: rho exists at the MD's own tolerance only
+    assert main(["analyze", str(SEGMENTS), "--sliding-tolerance", "1e-2"]) == 2
+    assert "hold rho at 1e-09 only" in capsys.readouterr().err
