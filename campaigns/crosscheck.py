@@ -138,7 +138,13 @@ def model_estimates(
     entry = registry.get(model)
     t_end = stick_slip_t_end(p, 2 * slips)
     while True:
-        run = entry.run(p, Noise(rate=noise_rate), entry.settings(settings), t_end=t_end, seed=seed)
+        try:
+            run = entry.run(
+                p, Noise(rate=noise_rate), entry.settings(settings), t_end=t_end, seed=seed
+            )
+        except ParameterError as err:  # a draw the model refuses: its regime says why
+            why = "refused: " + "; ".join(err.problems)
+            return {name: Estimate(math.nan, math.nan, 0, why) for name in OBSERVABLES}
         events = detect_slips(run)
         if len(events) > slips or t_end >= max_t_end:
             return _estimates([run])
@@ -247,12 +253,12 @@ def settings_draws(calibration, model: str, n: int) -> list[dict] | None:
     ]
 
 
-def noise_draws(calibration, n: int) -> list[float]:
-    """The noise rate of each of ``n`` draws (one for ``n = 0``): the calibration's fitted
-    ``noise_rate`` (a derived quantity of the file) drawn log-normally from its relative
-    error, else the paper's rate."""
+def noise_draws(calibration, n: int, fitted: bool = False) -> list[float]:
+    """The noise rate of each of ``n`` draws (one for ``n = 0``): with ``fitted``, the
+    calibration's ``noise_rate`` (a derived quantity of the file) drawn log-normally from its
+    relative error; else, or where it holds none, the paper's rate."""
     held = calibration.derived.get("noise_rate") if isinstance(calibration, Calibration) else None
-    if held is None:
+    if held is None or not fitted:
         return [NOISE_RATE] * max(n, 1)
     if n == 0:
         return [held.value]
@@ -267,6 +273,7 @@ def crosscheck(
     *,
     slips: int = 8,
     draws: int = 0,
+    fitted_noise: bool = False,
     max_t_end: float = MAX_MODEL_T_END,
     jobs: int = 1,
     store: Path | None = None,
@@ -278,10 +285,12 @@ def crosscheck(
     to a calibration (a file's, with its covariance, or a plain mapping of constants), each
     giving the columns "pde (LABEL)" and "reduced (LABEL)"; without it only the paper's PDE is
     set against the MD. Each model column is ``draws`` runs (module docstring; 0: one run at
-    the constants). The continuum runs go ``jobs`` at a time in worker processes; the table
-    is the same for any ``jobs``. With a ``store`` folder each run's estimates are kept there
-    under a key of everything that determines them (model, physics, settings, noise and its
-    seed, ``slips``, ``max_t_end``) and reused when asked again."""
+    the constants), at the paper's noise rate, or with ``fitted_noise`` at each calibration's
+    fitted one (:func:`noise_draws`). The continuum runs go ``jobs`` at a time in worker
+    processes; the table is the same for any ``jobs``. With a ``store`` folder each run's
+    estimates are kept there under a key of everything that determines them (model,
+    physics, settings, noise and its seed, ``slips``, ``max_t_end``) and reused when asked
+    again."""
     scenes_md = {scene: md_runs(folder) for scene, folder in md_folders.items()}
     columns = {scene: {"md": _estimates(runs)} for scene, runs in scenes_md.items()}
     sets = {"paper": [{}] * max(draws, 1)}
@@ -306,7 +315,7 @@ def crosscheck(
                     continue
                 column = column_label(model, label, calibration)
                 order[V0, kappa].append(column)
-                rates = noise_draws(calibration, draws)
+                rates = noise_draws(calibration, draws, fitted_noise)
                 for k, constants in enumerate(sets[label]):
                     own = None if settings is None else settings[k]
                     p = paper.replace(**constants)

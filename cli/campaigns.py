@@ -223,6 +223,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
 
     folders = _md_folders(args.md)
     problems = [in_range("draws", args.draws, 0, 10_000), in_range("slips", args.slips, 1, 1000)]
+    problems.append(in_range("max_t_end", args.max_t_end, 1.0, 1e7))
     if args.md_sweep is not None and not (Path(args.md_sweep) / "sweep.csv").is_file():
         problems.append(f"md_sweep = {args.md_sweep!r} holds no sweep.csv")
     raise_problems(problems)
@@ -238,6 +239,8 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
         calibrations,
         slips=args.slips,
         draws=args.draws,
+        fitted_noise=args.fitted_noise,
+        max_t_end=args.max_t_end,
         jobs=jobs,
         store=store,
         say=say,
@@ -253,6 +256,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
         "md_runs": crosscheck.source_runs(folders),
         "joint": joint,
         "draws": args.draws,
+        "noise": "fitted" if args.fitted_noise else "paper",
         "calibrations": {
             label: {
                 "file": sources[label],
@@ -380,6 +384,18 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         help="continuum runs per model column, each with its own noise seed and its own draw "
         "of the constants from the calibration's covariance (default 30; 0: one run at the "
         "constants)",
+    )
+    x.add_argument(
+        "--fitted-noise",
+        action="store_true",
+        help="run each calibration at its fitted noise rate (its file's noise_rate), drawn "
+        "from its error (default: the paper's rate, 1e-4, for every column)",
+    )
+    x.add_argument(
+        "--max-t-end",
+        type=float,
+        default=20000.0,
+        help="the longest continuum run, for a model slow to slip [sqrt(d_p/g)] (default 20000)",
     )
     add_backend(x, "continuum runs", cluster=False)
     x.add_argument("--out", required=True, help="folder for crosscheck.json, .md and the figure")
