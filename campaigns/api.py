@@ -1,7 +1,8 @@
 """The handful of functions a researcher needs, re-exported at the package's face
 (``import stickslip``): run a model by name, read a run, its slips and their statistics, a
 V0 sweep, a scene, a calibration. Units are the paper's (lengths d_p, masses m_p, times
-sqrt(d_p/g)); docs/python.md shows them at work.
+sqrt(d_p/g)); docs/python.md shows them at work. The names the face gives are listed once,
+in ``stickslip.__init__``.
 """
 
 from __future__ import annotations
@@ -9,27 +10,13 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from stickslip.analysis.observables import OBSERVABLES
-from stickslip.analysis.slips import detect_slips, slip_statistics
+from stickslip.analysis.slips import detect_slips
 from stickslip.campaigns import registry
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.core.calibration_file import Calibration, read_calibration
 from stickslip.core.paper import NOISE_RATE
-from stickslip.core.runformat import Run, read_run, write_run
+from stickslip.core.runformat import Run, write_run
 from stickslip.core.validation import ParameterError
-
-__all__ = [
-    "OBSERVABLES",
-    "calibration",
-    "models",
-    "read_run",
-    "run",
-    "scene",
-    "slip_events",
-    "slip_statistics",
-    "sweep",
-    "write_run",
-]
 
 slip_events = detect_slips
 """The slips of a run (:func:`stickslip.analysis.slips.detect_slips`): onset, end, stresses,

@@ -53,7 +53,7 @@ from stickslip.analysis.slips import detect_slips
 from stickslip.analysis.statistics import summarize
 from stickslip.campaigns import registry
 from stickslip.campaigns.calibrate import GATE
-from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.parameters import ContinuumParameters, Noise, valid
 from stickslip.continuum.sliding import SlidingSolveError
 from stickslip.core.calibration_file import (
     CalibratedConstant,
@@ -735,14 +735,6 @@ def gate_rows(
     return rows
 
 
-def _valid(constants: dict) -> bool:
-    try:
-        ContinuumParameters(**constants)
-    except ParameterError:
-        return False
-    return True
-
-
 def gate(out: Calibration, model: str, profiles, depths, sources, say) -> Gate:
     """The calibrated continuum's steady sliding (``model``, of :data:`GATED`) against every
     sliding run (module docstring): passed when the rms of sigma/m over all runs and over
@@ -752,7 +744,7 @@ def gate(out: Calibration, model: str, profiles, depths, sources, say) -> Gate:
     settings = {c.name: c.value for c in out.derived if c.name in entry.option_names}
     names = out.covariance_matrix()
     bounded = {c.name: c.interval_95 for c in out.constants if c.interval_95 is not None}
-    draws = draw_constants(constants, names, bounded, GATE_DRAWS, seed=1, accept=_valid)
+    draws = draw_constants(constants, names, bounded, GATE_DRAWS, seed=1, accept=valid)
     rows = gate_rows(GATED[model], constants, settings, draws, profiles, depths)
     diff = np.array([r.model - r.md for r in rows])
     err = np.array(

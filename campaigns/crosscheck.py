@@ -39,7 +39,7 @@ from stickslip.campaigns import registry
 from stickslip.campaigns.backend import as_finished
 from stickslip.campaigns.ensemble import member_runs
 from stickslip.campaigns.tradeoff import stick_slip_t_end
-from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.parameters import ContinuumParameters, Noise, valid
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.calibration_file import Calibration, draw_constants
 from stickslip.core.keys import content_key
@@ -213,14 +213,6 @@ def constants_of(calibration: Calibration | Mapping[str, float]) -> dict[str, fl
     return dict(calibration)
 
 
-def _valid(constants: dict) -> bool:
-    try:
-        ContinuumParameters(**constants)
-    except ParameterError:
-        return False
-    return True
-
-
 def constant_draws(calibration: Calibration | Mapping[str, float], n: int) -> list[dict]:
     """``n`` sets of constants: drawn from the calibration's covariance (and its one-sided
     intervals) where it has one, else ``n`` times its values; ``[values]`` for ``n = 0``."""
@@ -231,7 +223,7 @@ def constant_draws(calibration: Calibration | Mapping[str, float], n: int) -> li
         return [values] * n
     bounded = {name: c.interval_95 for name, c in calibration.constants.items() if c.interval_95}
     covariance = (calibration.covariance_names, calibration.covariance)
-    return draw_constants(values, covariance, bounded, n, seed=1, accept=_valid)
+    return draw_constants(values, covariance, bounded, n, seed=1, accept=valid)
 
 
 def settings_draws(calibration, model: str, n: int) -> list[dict] | None:

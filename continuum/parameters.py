@@ -18,7 +18,13 @@ from stickslip.core.paper import (
     PULLING_SPEED,
     SPRING_CONSTANT,
 )
-from stickslip.core.validation import in_range, non_negative, positive, raise_problems
+from stickslip.core.validation import (
+    ParameterError,
+    in_range,
+    non_negative,
+    positive,
+    raise_problems,
+)
 
 
 @dataclass(frozen=True)
@@ -90,6 +96,16 @@ class ContinuumParameters:
 
     def as_dict(self) -> dict[str, float]:
         return dataclasses.asdict(self)
+
+
+def valid(constants: dict) -> bool:
+    """Whether ``constants`` (ContinuumParameters fields) make a valid parameter set (a draw
+    of calibrated constants outside a range is drawn again)."""
+    try:
+        ContinuumParameters(**constants)
+    except ParameterError:
+        return False
+    return True
 
 
 @dataclass(frozen=True)
