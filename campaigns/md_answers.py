@@ -4,10 +4,13 @@ the tolerance.
 
 The knobs (:func:`choose_knobs`): the time step (``dt_factor``) and the contact stiffness
 (``kn``) are each the cheapest setting of the MD trade table (``data/tradeoff/
-md_tradeoff.csv``) whose measured change of the statistic asked for, against the finest
-setting, is within one combined standard error of the two (the table cannot tell them
-apart); the grain count is the scene's (``[md] grains``, else the paper's 3000), since it
-changes the physics beyond the statistics (750 against 3000 grains: deflection drop +79 %).
+md_tradeoff.csv``) that the equivalence rule (:mod:`stickslip.analysis.equivalence`) admits
+for the statistic asked for at the tolerance asked: the 90 % interval of its relative
+difference from the finest setting inside +- the tolerance. A setting the table cannot
+decide on ("not enough slips to tell") is not taken, and the reason says so and how many
+more slips would decide it; the grain count is the scene's (``[md] grains``, else the
+paper's 3000), since it changes the physics beyond the statistics (750 against 3000 grains:
+deflection drop +79 %).
 
 The run (:func:`answer`): ``seeds`` members (:mod:`stickslip.campaigns.ensemble`), each a
 chain of segments, are extended one segment per round; after each round the events of all
@@ -26,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.analysis.equivalence import ADMITTED, UNDECIDED, Equivalence, equivalence
 from stickslip.analysis.slips import event_values
 from stickslip.campaigns.ensemble import EnsembleSpec, completed_segments, run_ensemble
 from stickslip.campaigns.stopping import StoppingRule, coverage
@@ -84,37 +88,95 @@ def knob_differences(rows: list[dict], knob: str, observables: list[str]) -> dic
     return found
 
 
-def cheapest_indistinguishable(rows: list[dict], knob: str, observables: list[str]) -> dict:
-    """The cheapest setting of ``knob`` whose every one of ``observables`` is within one
-    combined standard error of the finest setting's (:func:`knob_differences`, z <= 1): the
-    table cannot tell the two apart. Returns ``value`` (the setting) with its
-    :func:`knob_differences` entry; an empty dict where the table has no series of ``knob``.
-    """
-    found = knob_differences(rows, knob, observables)
-    admissible = [v for v, e in found.items() if all(z <= 1.0 for z in e["z"].values())]
-    if not admissible:
+DEFAULT_TOLERANCES = {
+    "period": 0.10,
+    "onset_stress_ratio": 0.02,
+    "slip_duration": 0.07,
+    "deflection_drop": 0.20,
+    "deflection_after_slip": 0.04,
+    "V_m": 0.14,
+    "sliding_stress_ratio": 0.03,
+}
+"""The relative tolerance at which a knob setting must equal the finest for each statistic,
+unless a scene asks its own: the relative standard errors of the committed MD statistics at
+the paper's point (V0 = 0.01, kappa = 2.7, 27 slips: data/md_statistics), what the
+cross-check resolves there. A knob that moves a statistic by less moves no verdict of the
+cross-check by more than about one standard error; sliding stress: the gate's line (0.02 in
+sigma/m at sigma/m ~ 0.33, 0.06 relative) halved."""
+
+
+def knob_equivalence(
+    rows: list[dict], knob: str, observables: list[str], tolerances: dict[str, float]
+) -> dict[float, dict]:
+    """Each setting of ``knob`` against the finest: ``cost_ratio``, ``finest`` and, per
+    observable, the :class:`~stickslip.analysis.equivalence.Equivalence` at its tolerance
+    (``tolerances``); empty where the table lacks a series."""
+    found: dict[float, dict] = {}
+    for observable in observables:
+        series = [r for r in rows if r["knob"] == knob and r["observable"] == observable]
+        if not series:
+            return {}
+        finest = max(series, key=lambda r: r["knob_value"])
+        for r in series:
+            entry = found.setdefault(
+                r["knob_value"],
+                {"cost_ratio": r["cost"] / finest["cost"], "finest": finest["knob_value"]},
+            )
+            tolerance = tolerances[observable]
+            entry.setdefault("equivalence", {})[observable] = (
+                Equivalence(0.0, 0.0, 0.0, tolerance, ADMITTED, 1.0)  # the reference itself
+                if r is finest
+                else equivalence(r["value"], r["sem"], finest["value"], finest["sem"], tolerance)
+            )
+    return found
+
+
+def cheapest_equivalent(
+    rows: list[dict], knob: str, observables: list[str], tolerances: dict[str, float]
+) -> dict:
+    """The cheapest setting of ``knob`` admitted for every one of ``observables``
+    (:func:`knob_equivalence`): ``value`` with its entry, and ``undecided``, the cheaper
+    settings the table could not decide on, with their verdicts; ``{}`` where the table has no
+    series of ``knob``."""
+    found = knob_equivalence(rows, knob, observables, tolerances)
+    if not found:
         return {}
-    best = min(admissible, key=lambda v: found[v]["cost_ratio"])
-    return {"value": best, **found[best]}
+    admitted = [
+        v for v, e in found.items() if all(q.verdict == ADMITTED for q in e["equivalence"].values())
+    ]
+    best = min(admitted, key=lambda v: found[v]["cost_ratio"])  # the finest is among them
+    undecided = {
+        v: e
+        for v, e in found.items()
+        if e["cost_ratio"] < found[best]["cost_ratio"]
+        and any(q.verdict == UNDECIDED for q in e["equivalence"].values())
+    }
+    return {"value": best, **found[best], "undecided": undecided}
 
 
-def choose_knobs(rows: list[dict], question: str) -> tuple[dict, str]:
-    """The cheapest ``dt_factor`` and ``kn`` whose measured change of the statistic asked
-    for is within one combined standard error of the finest setting's
-    (:func:`cheapest_indistinguishable`); returns them and the reason."""
+def choose_knobs(
+    rows: list[dict], question: str, tolerance: float | None = None
+) -> tuple[dict, str]:
+    """The cheapest ``dt_factor`` and ``kn`` that the equivalence rule admits for the
+    statistic asked for at ``tolerance`` (default :data:`DEFAULT_TOLERANCES`'s); returns them
+    and the reason, which names the cheaper settings the table could not decide on."""
     name = question if question != "drop_size_distribution" else "deflection_drop"
     if not any(r["observable"] == name for r in rows):
         raise ParameterError([f"question = {question!r}: the MD trade table has no rows for it"])
+    tolerances = {name: DEFAULT_TOLERANCES.get(name, 0.1) if tolerance is None else tolerance}
     chosen, why = {}, []
     for knob in KNOB_SERIES:
-        best = cheapest_indistinguishable(rows, knob, [name])
+        best = cheapest_equivalent(rows, knob, [name], tolerances)
         if not best:
             continue
         chosen[knob] = best["value"]
-        why.append(
-            f"{knob} = {best['value']:g}: the cheapest in the MD table within one combined "
-            f"standard error of {knob} = {best['finest']:g} ({best['cost_ratio']:.2f}x its cost)"
+        text = (
+            f"{knob} = {best['value']:g}: the cheapest in the MD table equal to {knob} = "
+            f"{best['finest']:g} within +-{tolerances[name]:g} ({best['cost_ratio']:.2f}x its cost)"
         )
+        for value, entry in sorted(best["undecided"].items()):
+            text += f"; {knob} = {value:g} {entry['equivalence'][name].text()}"
+        why.append(text)
     return chosen, "; ".join(why)
 
 

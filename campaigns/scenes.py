@@ -344,7 +344,7 @@ def _md_choice(scene: Scene, why_not_continuum: str = "") -> Choice:
     with as_file(shipped_table(MD_TABLE)) as path:
         rows = read_table(path)
     try:
-        knobs, why = choose_knobs(rows, scene.question)
+        knobs, why = choose_knobs(rows, scene.question, scene.tolerance)
     except ParameterError:
         knobs, why = {}, f"the MD trade table does not measure {scene.question}: default knobs"
     fixed = sorted(set(knobs) & set(scene.md))

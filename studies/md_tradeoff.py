@@ -14,14 +14,16 @@ import json
 import os
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 from scipy import stats
 
 from stickslip.analysis.tradeoff_plots import plot_observable
 from stickslip.campaigns.md_answers import (
+    DEFAULT_TOLERANCES,
     KNOB_SERIES,
-    cheapest_indistinguishable,
+    cheapest_equivalent,
     knob_differences,
 )
 from stickslip.campaigns.md_tradeoff import (
@@ -110,6 +112,23 @@ def markdown_table(rows: list[dict], record: dict) -> str:
     return "\n".join(lines)
 
 
+def _jsonable(found: dict) -> dict:
+    """:func:`cheapest_equivalent`'s answer as JSON data (each verdict with its text)."""
+    if not found:
+        return {}
+
+    def verdicts(entry):
+        return {n: {**asdict(q), "text": q.text()} for n, q in entry["equivalence"].items()}
+
+    return {
+        "value": found["value"],
+        "cost_ratio": found["cost_ratio"],
+        "finest": found["finest"],
+        "equivalence": verdicts(found),
+        "undecided": {v: verdicts(e) for v, e in found["undecided"].items()},
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -168,8 +187,10 @@ def main(argv: list[str] | None = None) -> int:
     stick_slip = [r for r in rows if r["scene"].startswith("stick-slip")]
     observables = list(dict.fromkeys(r["observable"] for r in stick_slip))
     record["supported_defaults"] = {  # what the defaults may move to, on this evidence
-        knob: cheapest_indistinguishable(stick_slip, knob, observables) for knob in KNOB_SERIES
+        knob: _jsonable(cheapest_equivalent(stick_slip, knob, observables, DEFAULT_TOLERANCES))
+        for knob in KNOB_SERIES
     }
+    record["tolerances"] = {name: DEFAULT_TOLERANCES[name] for name in observables}
     record["joint_difference"] = {
         knob: joint_differences(stick_slip, knob, observables) for knob in (*KNOB_SERIES, "grains")
     }
@@ -199,9 +220,13 @@ def main(argv: list[str] | None = None) -> int:
         if not found:
             continue
         print(
-            f"{knob}: the cheapest setting within one combined standard error of the finest in "
-            f"every stick-slip statistic is {found['value']:g} ({found['cost_ratio']:.2f}x)"
+            f"{knob}: the cheapest setting the equivalence rule admits in every stick-slip "
+            f"statistic (90 % interval inside the tolerances {record['tolerances']}) is "
+            f"{found['value']:g} ({found['cost_ratio']:.2f}x)"
         )
+        for value, verdicts in found["undecided"].items():
+            told = ", ".join(f"{name}: {v['text']}" for name, v in verdicts.items())
+            print(f"  {knob} = {value:g}: {told}")
     print(
         f"\nwrote {args.out / 'md_tradeoff.csv'} ({len(rows)} rows), {json_path.name} and "
         f"{len(names)} Pareto plots in {record['provenance']['wall_s']:.0f} s"

@@ -75,8 +75,8 @@ def test_md_seeds_run_side_by_side_and_pool_their_slips(tmp_path, monkeypatch, c
     assert "holds an ensemble of other settings" in capsys.readouterr().err
 
 
-def test_md_knobs_are_the_cheapest_the_table_cannot_tell_from_the_finest():
+def test_md_knobs_are_the_cheapest_the_equivalence_rule_admits_at_the_scenes_tolerance():
     scene = scenes.Scene(question="period", tolerance=0.1, model="md")
     choice = scenes.choose(scene, [])
     assert choice.model == "md" and set(choice.settings) >= {"dt_factor", "kn"}
-    assert "within one combined standard error" in choice.reason
+    assert "within +-0.1" in choice.reason

@@ -1,9 +1,15 @@
-"""The knob rule of the MD trade table: the cheapest setting the table cannot tell from the
-finest (within one combined standard error) in every statistic asked for."""
+"""The knob rule of the MD trade table (analysis/equivalence.py, campaigns/md_answers.py): a
+cheaper setting is admitted when the 90 % interval of its relative difference from the finest
+lies inside the tolerance, refused when it lies beyond it, and otherwise left undecided with
+the slips it would take."""
 
+import math
+
+import numpy as np
 import pytest
 
-from stickslip.campaigns.md_answers import cheapest_indistinguishable, choose_knobs
+from stickslip.analysis.equivalence import ADMITTED, REFUSED, UNDECIDED, equivalence
+from stickslip.campaigns.md_answers import cheapest_equivalent, choose_knobs
 
 
 def row(knob, knob_value, observable, value, sem, cost):
@@ -17,36 +23,72 @@ def row(knob, knob_value, observable, value, sem, cost):
     }
 
 
-# dt_factor 50 (finest), 35 and 25; 25 is cheapest but its onset moved by 1.5 combined s.e.
+TOL = {"period": 0.1, "onset_stress_ratio": 0.05}
+
+
+def test_a_setting_equal_to_the_reference_with_enough_slips_is_admitted():
+    # period 80 +- 1 (about 100 slips of spread 10): the interval +-2.9 % sits inside 10 %
+    found = equivalence(80.5, 1.0, 80.0, 1.0, 0.1)
+    assert found.verdict == ADMITTED and found.low > -0.1 and found.high < 0.1
+
+
+def test_a_setting_two_tolerances_off_is_refused():
+    found = equivalence(96.0, 1.0, 80.0, 1.0, 0.1)  # +20 %, two tolerances
+    assert found.verdict == REFUSED and found.low >= 0.1
+    assert equivalence(64.0, 1.0, 80.0, 1.0, 0.1).verdict == REFUSED  # and below
+
+
+def test_too_few_slips_are_undecided_with_the_slips_it_would_take():
+    # +2 % measured, but 13 slips of spread 0.5 leave errors of 14 %: undecided either way
+    sem = 0.5 * 80 / math.sqrt(13)
+    found = equivalence(81.6, sem, 80.0, sem, 0.1)
+    assert found.verdict == UNDECIDED and found.more_slips > 1
+    # with that many more slips (errors shrunk by its square root) it is decided: admitted
+    shrunk = sem / math.sqrt(found.more_slips * 1.01)
+    assert equivalence(81.6, shrunk, 80.0, shrunk, 0.1).verdict == ADMITTED
+    assert "not enough slips to tell" in found.text() and "x the slips" in found.text()
+
+
+def test_the_rule_admits_a_setting_that_changes_nothing_as_often_as_its_confidence_allows(rng):
+    """Unlike one combined standard error, the rule's false refusals do not come by chance:
+    with errors 0.15 of the tolerance, a setting equal to the finest is admitted nearly always
+    (its interval is +-0.35 tolerances wide about a difference of spread 0.21), never
+    refused."""
+    truth, sem = 1.0, 0.015
+    verdicts = [
+        equivalence(rng.normal(truth, sem), sem, rng.normal(truth, sem), sem, 0.1).verdict
+        for _ in range(500)
+    ]
+    assert verdicts.count(REFUSED) == 0 and verdicts.count(ADMITTED) >= 0.98 * 500
+
+
 ROWS = [
-    row("dt_factor", 50.0, "period", 20.0, 2.0, 1.0),
-    row("dt_factor", 35.0, "period", 21.0, 2.0, 0.7),
-    row("dt_factor", 25.0, "period", 19.0, 2.0, 0.5),
-    row("dt_factor", 50.0, "onset_stress_ratio", 0.36, 0.01, 1.0),
-    row("dt_factor", 35.0, "onset_stress_ratio", 0.365, 0.01, 0.7),
-    row("dt_factor", 25.0, "onset_stress_ratio", 0.36 + 1.5 * 2**0.5 * 0.01, 0.01, 0.5),
+    # dt_factor 50 (finest), 35, 25: 35 equal and admitted, 25 too noisy to tell
+    row("dt_factor", 50.0, "period", 20.0, 0.3, 1.0),
+    row("dt_factor", 35.0, "period", 20.2, 0.3, 0.7),
+    row("dt_factor", 25.0, "period", 20.4, 1.5, 0.5),
+    row("dt_factor", 50.0, "onset_stress_ratio", 0.36, 0.002, 1.0),
+    row("dt_factor", 35.0, "onset_stress_ratio", 0.362, 0.002, 0.7),
+    row("dt_factor", 25.0, "onset_stress_ratio", 0.36, 0.002, 0.5),
+    # kn 2e5 (finest), 5e4 (refused: -30 % in the period)
+    row("kn", 2e5, "period", 20.0, 0.3, 1.0),
+    row("kn", 5e4, "period", 14.0, 0.3, 0.5),
 ]
 
 
-def test_one_statistic_beyond_one_error_rules_a_setting_out():
-    found = cheapest_indistinguishable(ROWS, "dt_factor", ["period", "onset_stress_ratio"])
-    assert found["value"] == 35.0 and found["finest"] == 50.0
-    assert found["cost_ratio"] == pytest.approx(0.7)
-    assert found["z"]["onset_stress_ratio"] == pytest.approx(0.5 / 2**0.5)
-    # asked for the period alone, the cheapest setting is admissible
-    assert cheapest_indistinguishable(ROWS, "dt_factor", ["period"])["value"] == 25.0
+def test_the_cheapest_admitted_setting_and_the_cheaper_undecided_ones():
+    found = cheapest_equivalent(ROWS, "dt_factor", ["period", "onset_stress_ratio"], TOL)
+    assert found["value"] == 35.0 and found["cost_ratio"] == pytest.approx(0.7)
+    assert list(found["undecided"]) == [25.0]
+    assert found["undecided"][25.0]["equivalence"]["period"].verdict == UNDECIDED
+    assert cheapest_equivalent(ROWS, "kn", ["period"], TOL)["value"] == 2e5  # 5e4 refused
+    assert cheapest_equivalent(ROWS, "grains", ["period"], TOL) == {}
 
 
-def test_a_knob_the_table_lacks_gives_nothing_and_the_question_its_knobs():
-    assert cheapest_indistinguishable(ROWS, "kn", ["period"]) == {}
-    knobs, why = choose_knobs(ROWS, "onset_stress_ratio")
-    assert knobs == {"dt_factor": 35.0} and "0.70x its cost" in why
-
-
-def test_rows_without_an_error_bar_are_admitted_only_when_equal():
-    rows = [
-        row("kn", 2e5, "period", 20.0, 0.0, 1.0),
-        row("kn", 5e4, "period", 20.0, 0.0, 0.5),
-        row("kn", 1e4, "period", 18.0, 0.0, 0.3),
-    ]
-    assert cheapest_indistinguishable(rows, "kn", ["period"])["value"] == 5e4
+def test_a_scenes_tolerance_picks_the_knobs_and_the_reason_names_the_undecided():
+    knobs, why = choose_knobs(ROWS, "period", 0.1)
+    assert knobs == {"dt_factor": 35.0, "kn": 2e5}
+    assert "dt_factor = 25 not enough slips to tell" in why
+    loose, _ = choose_knobs(ROWS, "period", 0.5)  # 25 decided at a loose tolerance
+    assert loose["dt_factor"] == 25.0
+    assert np.isfinite(cheapest_equivalent(ROWS, "dt_factor", ["period"], TOL)["cost_ratio"])

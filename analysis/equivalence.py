@@ -1,0 +1,107 @@
+r"""The equivalence rule: is a cheaper setting of a knob the same as the finest, to a tolerance?
+
+A setting is **admitted** for a statistic when the 90 % confidence interval of its relative
+difference from the finest setting,
+
+.. math:: d = \frac{x}{x_0} - 1, \qquad
+    s_d = \sqrt{(s/x_0)^2 + (x\,s_0/x_0^2)^2},\qquad d \pm z_{0.95}\,s_d,
+
+lies inside +- the tolerance (two one-sided tests at 5 % each: the difference is shown to be
+smaller than the tolerance both ways). It is **refused** when the interval lies wholly
+beyond the tolerance (the difference is shown to be larger). Otherwise the data cannot tell
+("not enough slips to tell"), and the verdict says how many times the slips behind the
+errors it would take, errors falling as one over the square root of the slips (both
+settings alike), for the interval to settle it either way at the measured difference. A
+significance test ("within one standard error of the finest") is no such rule: a setting
+that changes nothing passes it only as often as chance allows, and fewer slips make it
+looser.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from scipy.stats import norm
+
+from stickslip.core.validation import positive, raise_problems
+
+CONFIDENCE = 0.90
+ADMITTED, REFUSED, UNDECIDED = "admitted", "refused", "not enough slips to tell"
+
+
+@dataclass(frozen=True)
+class Equivalence:
+    """One setting against the finest for one statistic.
+
+    Attributes
+    ----------
+    difference : float
+        The relative difference d = x/x_0 - 1.
+    low, high : float
+        Its 90 % confidence interval.
+    tolerance : float
+        The relative tolerance asked.
+    verdict : str
+        :data:`ADMITTED`, :data:`REFUSED` or :data:`UNDECIDED`.
+    more_slips : float
+        For an undecided one, the factor of slips (over those behind the errors now) that
+        would settle it at the measured difference; 1 where decided, inf where the difference
+        sits on the tolerance itself.
+    """
+
+    difference: float
+    low: float
+    high: float
+    tolerance: float
+    verdict: str
+    more_slips: float
+
+    def text(self) -> str:
+        """The verdict in words, with the interval."""
+        interval = f"[{self.low:+.3g}, {self.high:+.3g}] against +-{self.tolerance:g}"
+        if self.verdict != UNDECIDED:
+            return f"{self.verdict} (90 % interval of the relative difference {interval})"
+        more = (
+            "no number of slips"
+            if math.isinf(self.more_slips)
+            else (f"about {self.more_slips:.2g}x the slips")
+        )
+        return f"{self.verdict}: {interval}; {more} would settle it"
+
+
+def equivalence(
+    value: float,
+    sem: float,
+    finest: float,
+    finest_sem: float,
+    tolerance: float,
+    confidence: float = CONFIDENCE,
+) -> Equivalence:
+    """The rule of the module docstring for a setting's ``value`` +- ``sem`` against the finest
+    setting's ``finest`` +- ``finest_sem``, at a relative ``tolerance``.
+
+    Raises
+    ------
+    ParameterError
+        A tolerance not positive, a finest value of 0 (no relative difference), or errors
+        negative.
+    """
+    raise_problems(
+        [
+            positive("tolerance", tolerance),
+            positive("|finest value|", abs(finest)),
+            None if sem >= 0 and finest_sem >= 0 else f"sem = {sem}, {finest_sem}: valid >= 0",
+        ]
+    )
+    d = value / finest - 1.0
+    s = math.hypot(sem / finest, value * finest_sem / finest**2)
+    z = float(norm.ppf(1.0 - (1.0 - confidence) / 2.0))
+    low, high = d - z * s, d + z * s
+    if -tolerance < low and high < tolerance:
+        return Equivalence(d, low, high, tolerance, ADMITTED, 1.0)
+    if low >= tolerance or high <= -tolerance:
+        return Equivalence(d, low, high, tolerance, REFUSED, 1.0)
+    gap = abs(abs(d) - tolerance)  # what z s must shrink to, either way
+    more = math.inf if gap == 0 else (z * s / gap) ** 2
+    return Equivalence(d, low, high, tolerance, UNDECIDED, more)
