@@ -10,12 +10,15 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from stickslip.analysis.observables import OBSERVABLES as OBSERVABLES
 from stickslip.analysis.slips import detect_slips
+from stickslip.analysis.slips import slip_statistics as slip_statistics
 from stickslip.campaigns import registry
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.core.calibration_file import Calibration, read_calibration
 from stickslip.core.paper import NOISE_RATE
 from stickslip.core.runformat import Run, write_run
+from stickslip.core.runformat import read_run as read_run
 from stickslip.core.validation import ParameterError
 
 slip_events = detect_slips
