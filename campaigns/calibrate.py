@@ -1,48 +1,33 @@
 """The calibration campaign (``stickslip calibrate``): the MD runs of the calibration scenes
-(:mod:`stickslip.orchestrate.calibration`) side by side, then the fits of the continuum
-constants of Eqs. 2-4 (:mod:`stickslip.analysis.calibration`), each with its standard error,
-into a calibration file (:mod:`stickslip.core.calibration_file`) and one figure per fit.
+(:mod:`stickslip.orchestrate.calibration`) side by side; their fits into a calibration file
+are :mod:`stickslip.campaigns.calibration_fit`'s.
 
 The runs (:func:`default_runs`):
 
-* ``uniform``: the stress cell, 400 grains under Lx = 30 (a layer ~13 d_p deep) between two
-  grain walls without gravity, the normal load P = 20 (the stick-slip plate's m), delta
-  stepped 0.1 -> 0.46 -> 0.15 in 20 steps of 15 time units (300 in all): rho_*, delta_*, A
-  and the edges of bistability from the steady states, eps from the relaxation after the
-  steps between two fluid states;
+* ``uniform-seed{S}-T{T}``: the stress cell, 400 grains under Lx = 30 (a layer ~13 d_p deep)
+  between two grain walls without gravity, the normal load P = 20 (the stick-slip plate's
+  m), delta stepped 0.1 -> 0.40 -> 0.15 in 27 steps of T = 15 or 30 time units, on the
+  packings S = 1, 2, 3 (:data:`CELL_SEEDS`, :data:`CELL_DWELLS`): rho_*, delta_*, A and the
+  edges of bistability from the steady states, eps from the relaxation after the steps
+  between two fluid states;
 * ``sliding-m{m}-V{V0}``: the plate at controlled speed V0 = 0.1, 0.3, 1 over 600 grains
   under Lx = 30 (~20 d_p), masses m = 10, 20, 40, 40 time units each: mu_f, q from the
-  depth profiles of all nine, D from each one's rho(y).
+  depth profiles of all nine, D from each one's rho(y);
+* ``gate-m{m}-V{V0}``: three more (:data:`GATE_PAIRS`) that no fit uses, for the gate.
 
 Each run is a file ``DIR/runs/{kind}-{KEY}.h5``, KEY a hash of what determines it
 (:func:`stickslip.orchestrate.calibration.scene_key`: the scene, its packing's key, its deck
-template); a complete one is read, never run again, so a campaign started again in the same
-folder runs only what is missing (an interrupted run starts over: calibration runs keep no
-checkpoints, they last minutes). Every run is a process of its own (a
-calibration scene job; LAMMPS's contact history); the packings they need are prepared first, one
-task each. Both kinds of task run in a local process pool (default, one per core) or on a
-Dask cluster (``scheduler``: "local" or an address, whose workers see DIR and the packing
-cache at the same paths), with a line on standard error as each run ends.
-
-Measured costs (one run per core, two side by side on a 2-core machine shared with other
-work, load average 3-6, so some 30 % noise): 3.3e-3 s of wall time per grain and time unit,
-the median of the default campaign's ten runs (range 2.0e-3 to 4.1e-3; LAMMPS's own time
-97-99 % of it: reading the contacts and binning them cost 1-3 %), :data:`COST_PER_GRAIN_TIME`,
-by which :func:`estimated_cost` sizes a campaign. So the stress cell (400 grains, 300 time
-units) takes about 7 minutes (measured 468 s), a sliding run (600 grains, 40) 50-100 s; the
-packings, once (cached), 38 s (400 grains) and 70-170 s (600 grains, m = 10-40). The default
-campaign took 839 s with ``--jobs 2`` (235 s of it the four packings), the fits 7 s; the
-quick one about a minute with its packing.
-
-What the default campaign found (seed 1, this machine): the layer held up to delta = 0.34,
-failed at 0.37 and flowed down to 0.25, froze at 0.22 (a window of bistability 0.25-0.34,
-measured; the steady part of the failing step, still accelerating, was marked run away);
-the flowing layer's rho, the fraction of non-sliding contacts, is 0.91-0.94 and nearly flat
-in delta, so the form of Eq. 2's fluid root fits it badly (rho_* 0.931 +- 0.015, delta_*
-and A at their bounds, reduced chi^2 35). Eq. 3 holds across the nine sliding runs with
-q = 5.06 +- 0.25, mu_f = (5.0 +- 3.3)e-4 (reduced chi^2 4.5: rho near 1 makes (1 - rho)^q
-small); D = 0.055 +- 0.010; eps is barely resolved (one step's relaxation time within the
-profiles' reach: 0.010 +- 0.015).
+template), recorded with its scene in ``DIR/campaign.json``; a complete one is read, never
+run again (a recorded one is found without computing its key, so without LAMMPS), so a
+campaign started again in the same folder runs only what is missing (an interrupted run
+starts over: calibration runs keep no checkpoints, they last minutes). Every run is a
+process of its own (a calibration scene job; LAMMPS's contact history); the packings they
+need are prepared first, one task each. Both kinds of task run through the campaigns'
+backend (:mod:`stickslip.campaigns.backend`: a local process pool, default one per core, or
+a Dask cluster whose workers see DIR and the packing cache at the same paths), with a line
+on standard error as each run ends. :data:`COST_PER_GRAIN_TIME` sizes a campaign
+(:func:`estimated_cost`); the committed campaign's costs and results are in
+data/calibration/README.md and docs/results.md.
 """
 
 from __future__ import annotations
@@ -91,8 +76,9 @@ QUICK_DELTAS = (0.1, 0.34, 0.38, 0.42, 0.38, 0.34, 0.3, 0.1)
 QUICK_STEP_TIME, QUICK_SLIDING_TIME, QUICK_INTERVAL = 2.0, 4.0, 0.08
 QUICK_SPEEDS = (0.3, 1.0)
 COST_PER_GRAIN_TIME = 3.3e-3
-"""Measured wall time per grain and time unit of a calibration scene [s] (module docstring):
-what :func:`estimated_cost` sizes a campaign by."""
+"""Wall time per grain and time unit of a calibration scene [s], what :func:`estimated_cost`
+sizes a campaign by: the median of a first campaign's ten runs, two side by side on a
+2-core machine; the committed campaign's cells ran at 1.5e-3 to 2.2e-3 (data/calibration)."""
 
 
 @dataclass(frozen=True)
