@@ -78,7 +78,7 @@ QUICK_SPEEDS = (0.3, 1.0)
 COST_PER_GRAIN_TIME = 3.3e-3
 """Wall time per grain and time unit of a calibration scene [s], what :func:`estimated_cost`
 sizes a campaign by: the median of a first campaign's ten runs, two side by side on a
-2-core machine; the committed campaign's cells ran at 1.5e-3 to 2.2e-3 (data/calibration)."""
+2-core machine; the committed campaign's cells ran at 2.0e-3 to 3.6e-3 (data/calibration)."""
 
 
 @dataclass(frozen=True)
