@@ -84,7 +84,10 @@ def as_finished(
         for i, args in enumerate(work):
             yield i, _here(function, args)
         return
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    pool = ProcessPoolExecutor(max_workers=jobs)
+    try:
         futures = {pool.submit(function, *args): i for i, args in enumerate(work)}
         for future in as_completed(futures):
             yield futures[future], future
+    finally:  # a caller that stops early (an error) does not wait for the calls not begun
+        pool.shutdown(wait=True, cancel_futures=True)

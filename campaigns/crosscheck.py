@@ -40,6 +40,7 @@ from stickslip.campaigns.backend import as_finished
 from stickslip.campaigns.ensemble import member_runs
 from stickslip.campaigns.tradeoff import stick_slip_t_end
 from stickslip.continuum.parameters import ContinuumParameters, Noise, valid
+from stickslip.continuum.stepping import StepFailure
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.calibration_file import Calibration, draw_constants
 from stickslip.core.keys import content_key
@@ -144,6 +145,9 @@ def model_estimates(
             )
         except ParameterError as err:  # a draw the model refuses: its regime says why
             why = "refused: " + "; ".join(err.problems)
+            return {name: Estimate(math.nan, math.nan, 0, why) for name in OBSERVABLES}
+        except StepFailure as err:  # a draw the solver cannot integrate: the same
+            why = f"failed: {err}"
             return {name: Estimate(math.nan, math.nan, 0, why) for name in OBSERVABLES}
         events = detect_slips(run)
         if len(events) > slips or t_end >= max_t_end:
