@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
-from stickslip.analysis.equivalence import ADMITTED, UNDECIDED, Equivalence, equivalence
+from stickslip.analysis.equivalence import ADMITTED, UNDECIDED, Equivalence
+from stickslip.analysis.equivalence import equivalence as test_equivalence
 from stickslip.analysis.slips import event_values
 from stickslip.campaigns.ensemble import EnsembleSpec, completed_segments, run_ensemble
 from stickslip.campaigns.stopping import StoppingRule, coverage
@@ -65,11 +66,11 @@ def observed_spread(runs: list, statistic: str) -> tuple[float, float]:
     return spread, float(np.clip(np.mean(lags), 0.0, 0.9)) if lags else 0.0
 
 
-def knob_differences(rows: list[dict], knob: str, observables: list[str]) -> dict[float, dict]:
+def _against_finest(rows: list[dict], knob: str, observables: list[str], compare) -> dict:
     """Each setting of ``knob`` in the MD trade table's ``rows`` against the finest:
-    ``cost_ratio`` (its cost per time unit over the finest's), ``z`` (each observable's
-    difference in combined standard errors, |value - finest| / (sem^2 + sem_finest^2)^(1/2))
-    and ``finest`` (the finest setting), by setting; empty where the table lacks a series."""
+    ``cost_ratio`` (its cost per time unit over the finest's), ``finest`` (the finest
+    setting) and, under the key ``compare.__name__``, ``compare(row, finest, observable)`` per
+    observable, by setting; empty where the table lacks a series."""
     found: dict[float, dict] = {}
     for observable in observables:
         series = [r for r in rows if r["knob"] == knob and r["observable"] == observable]
@@ -81,11 +82,22 @@ def knob_differences(rows: list[dict], knob: str, observables: list[str]) -> dic
                 r["knob_value"],
                 {"cost_ratio": r["cost"] / finest["cost"], "finest": finest["knob_value"]},
             )
-            difference = abs(r["value"] - finest["value"])
-            combined = math.hypot(r["sem"], finest["sem"])
-            z = difference / combined if combined > 0 else (0.0 if difference == 0 else math.inf)
-            entry.setdefault("z", {})[observable] = 0.0 if r is finest else z
+            entry.setdefault(compare.__name__, {})[observable] = compare(r, finest, observable)
     return found
+
+
+def knob_differences(rows: list[dict], knob: str, observables: list[str]) -> dict[float, dict]:
+    """:func:`_against_finest` with ``z``: each observable's difference in combined standard
+    errors, |value - finest| / (sem^2 + sem_finest^2)^(1/2)."""
+
+    def z(r, finest, observable):
+        difference = abs(r["value"] - finest["value"])
+        combined = math.hypot(r["sem"], finest["sem"])
+        if r is finest:
+            return 0.0
+        return difference / combined if combined > 0 else (0.0 if difference == 0 else math.inf)
+
+    return _against_finest(rows, knob, observables, z)
 
 
 DEFAULT_TOLERANCES = {
@@ -108,27 +120,16 @@ sigma/m at sigma/m ~ 0.33, 0.06 relative) halved."""
 def knob_equivalence(
     rows: list[dict], knob: str, observables: list[str], tolerances: dict[str, float]
 ) -> dict[float, dict]:
-    """Each setting of ``knob`` against the finest: ``cost_ratio``, ``finest`` and, per
-    observable, the :class:`~stickslip.analysis.equivalence.Equivalence` at its tolerance
-    (``tolerances``); empty where the table lacks a series."""
-    found: dict[float, dict] = {}
-    for observable in observables:
-        series = [r for r in rows if r["knob"] == knob and r["observable"] == observable]
-        if not series:
-            return {}
-        finest = max(series, key=lambda r: r["knob_value"])
-        for r in series:
-            entry = found.setdefault(
-                r["knob_value"],
-                {"cost_ratio": r["cost"] / finest["cost"], "finest": finest["knob_value"]},
-            )
-            tolerance = tolerances[observable]
-            entry.setdefault("equivalence", {})[observable] = (
-                Equivalence(0.0, 0.0, 0.0, tolerance, ADMITTED, 1.0)  # the reference itself
-                if r is finest
-                else equivalence(r["value"], r["sem"], finest["value"], finest["sem"], tolerance)
-            )
-    return found
+    """:func:`_against_finest` with ``equivalence``: per observable, the
+    :class:`~stickslip.analysis.equivalence.Equivalence` at its tolerance (``tolerances``)."""
+
+    def equivalence(r, finest, observable):
+        tolerance = tolerances[observable]
+        if r is finest:  # the reference itself
+            return Equivalence(0.0, 0.0, 0.0, tolerance, ADMITTED, 1.0)
+        return test_equivalence(r["value"], r["sem"], finest["value"], finest["sem"], tolerance)
+
+    return _against_finest(rows, knob, observables, equivalence)
 
 
 def cheapest_equivalent(
