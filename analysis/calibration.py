@@ -1,18 +1,21 @@
 r"""Calibration of the continuum constants (Eqs. 2–4) on MD runs, as the paper's Ref. [7] did.
 
-Four fits, each a weighted least-squares problem on arrays, and the extraction of those arrays
+The fits, each a weighted least-squares problem on arrays, and the extraction of those arrays
 from run files (:class:`stickslip.core.runformat.Run`):
 
 * :func:`fit_fluid_branch` – rho_*, delta_*, A from the steady rho at uniform stress ratio
   delta = |sigma|/p: the fluid root of Eq. 2's last term,
   rho_1(delta) = rho_* (1 - sqrt(1 - exp(-A (delta^2 - delta_*^2)))), with the form's edges of
-  bistability; :func:`compare_forms` sets other forms beside it.
+  bistability, optionally jointly with the measured edges; :func:`compare_forms` sets other
+  forms beside it, :func:`fit_linear_branch` the line the roots variant takes.
 * :func:`fit_constitutive_law` – mu_f, q of Eq. 3, (1 - rho)^q |sigma| = mu_f dv/dy, from the
   depth profiles of steady sliding under a plate driven at a controlled speed.
 * :func:`fit_diffusion` – D from the stationary rho(y) of Eq. 2 under the sliding plate,
   D rho'' = f(rho, |sigma|/(m - y)).
 * :func:`fit_relaxation` – eps from the relaxation of rho after a step of the applied stress at
   uniform delta, the uniform Eq. 2, eps d(rho)/dt = -f(rho, delta).
+* :func:`fit_noise_rate` – the continuum's noise rate from the stuck layer's deficit below the
+  plate (:func:`stuck_surface_deficit`), eps held.
 
 Units are the paper's: lengths d_p, masses m_p, times sqrt(d_p/g), velocities sqrt(g d_p),
 stresses per unit length m_p g/d_p; rho, delta and q are dimensionless.
@@ -363,37 +366,6 @@ def _edge_with_error(fit: FitResult) -> tuple[float, float]:
         down[i] -= h
         grad[i] = (_upper_edge(*up) - _upper_edge(*down)) / (2 * h)
     return edge, float(math.sqrt(grad @ fit.covariance @ grad))
-
-
-def edge_matched_A(
-    rho_star: float, delta_star: float, failure_edge: tuple[float, float]
-) -> tuple[float, float]:
-    """A that puts Eq. 2's upper edge delta_c at the measured failure of the solid.
-
-    Inverts delta_c^2 = delta_*^2 + ln(rho_*^2/(2 rho_* - 1))/A (:func:`bistability_edge`)
-    at the bracket's midpoint; the standard error takes the failure as uniform within the
-    bracket (half-width / sqrt(3)) and propagates it alone (rho_*, delta_* held).
-
-    Raises
-    ------
-    ParameterError
-        Where no A > 0 does it: rho_* <= 1/2 (no bistable window) or the edge not above
-        delta_*.
-    """
-    low, high = failure_edge
-    edge = 0.5 * (low + high)
-    gap = edge**2 - delta_star**2
-    if not rho_star > 0.5 or not gap > 0:
-        raise ParameterError(
-            [
-                f"failure edge = {edge:.4g} with rho_star = {rho_star:.4g}, delta_star = "
-                f"{delta_star:.4g}; valid: rho_star > 0.5 and the edge above delta_star"
-            ]
-        )
-    log_term = math.log(rho_star**2 / (2.0 * rho_star - 1.0))
-    A = log_term / gap
-    edge_se = 0.5 * (high - low) / math.sqrt(3.0)
-    return A, abs(2.0 * edge * log_term / gap**2) * edge_se
 
 
 def measured_edges(delta: np.ndarray, solid: np.ndarray):

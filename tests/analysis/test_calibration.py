@@ -466,21 +466,3 @@ def test_one_figure_per_fit_and_the_calibration_file(tmp_path, sliding_states, u
     assert set(values) == {"rho_star", "delta_star", "A", "D", "eps", "mu_f", "q"}
     assert values["q"] == law.fit.values["q"]
     ContinuumParameters(**values)  # the calibrated constants make a valid parameter set
-
-
-def test_the_edge_matched_A_puts_eq2s_edge_at_the_measured_failure():
-    paper = ContinuumParameters()
-    edge = bistability_edge(paper)  # 0.2933 at A = 25
-    A, A_se = cal.edge_matched_A(paper.rho_star, paper.delta_star, (edge - 0.005, edge + 0.005))
-    assert A == pytest.approx(paper.A, rel=1e-12)
-    # the error: the edge uniform in a bracket of 0.01, through dA/d(delta_c) by differences
-    h = 1e-6
-    slope = (
-        cal.edge_matched_A(paper.rho_star, paper.delta_star, (edge + h, edge + h))[0]
-        - cal.edge_matched_A(paper.rho_star, paper.delta_star, (edge - h, edge - h))[0]
-    ) / (2 * h)
-    assert A_se == pytest.approx(abs(slope) * 0.005 / math.sqrt(3), rel=1e-5)
-    with pytest.raises(ParameterError, match="rho_star > 0.5"):
-        cal.edge_matched_A(0.5, 0.25, (0.29, 0.30))
-    with pytest.raises(ParameterError, match="failure edge = 0.2"):
-        cal.edge_matched_A(0.6, 0.25, (0.19, 0.21))
