@@ -105,3 +105,19 @@ def equivalence(
     gap = abs(abs(d) - tolerance)  # what z s must shrink to, either way
     more = math.inf if gap == 0 else (z * s / gap) ** 2
     return Equivalence(d, low, high, tolerance, UNDECIDED, more)
+
+
+def slips_to_decide(
+    relative_std: float, tolerance: float, difference: float = 0.0, confidence: float = CONFIDENCE
+) -> float:
+    """The slips per setting (both settings alike) for the rule to admit a setting whose true
+    relative ``difference`` from the finest is as given, at a statistic's ``relative_std``
+    over single slips (its standard deviation over its mean): the n at which
+    z_0.95 * relative_std * sqrt(2/n) = tolerance - |difference| (inf if the difference
+    is not inside the tolerance)."""
+    raise_problems([positive("tolerance", tolerance), positive("relative_std", relative_std)])
+    room = tolerance - abs(difference)
+    if room <= 0:
+        return math.inf
+    z = float(norm.ppf(1.0 - (1.0 - confidence) / 2.0))
+    return 2.0 * (z * relative_std / room) ** 2

@@ -23,17 +23,19 @@ which the default V_tr = 0.02 counts as slips.
 Knobs, each varied alone from the base configuration (750 grains, Lx = 25, kn = 2e5,
 dt = t_c/50, seed 1):
 
-* the time step dt = t_c/dt_factor: 50, 35, 25, and 10, which the parameter check refuses
+* the time step dt = t_c/dt_factor: 50, 35, 25, and 20, which the parameter check refuses
   (a step above t_c/25 breaks energy conservation, docs/md.md): it is reported as refused,
   with the check's message, and makes no row;
-* the contact stiffness kn: 2e5, 5e4, 1e4, each at dt = t_c/50 of its own collision time
-  (softer contacts allow larger steps but change the physics);
-* the grain count: 750, 1500, 3000 at a fixed layer depth (Lx = grains/30, Lx = 100 at 3000);
+* the contact stiffness kn: 2e5, 1e5, 5e4, 2e4, each at dt = t_c/50 of its own collision
+  time (softer contacts allow larger steps but change the physics);
+* the layer's depth at the base's length: 30, 20 and 15 grains per d_p of length;
+* the grain count at a fixed layer depth: 750 and 1500 (Lx = grains/30);
 * the seed of the packing: 1, 2, 3, 4 (the statistical error).
 
 Every setting but the seed series runs :attr:`Study.replicas` packings (seeds 1, 2, ...),
 whose slips are pooled (the seed series' first two are the base's replicas). The reference
-of each observable is the finest setting of the series (dt_factor 50, kn 2e5, 3000 grains)
+of each observable is the finest setting of the series (dt_factor 50, kn 2e5, depth 30,
+1500 grains)
 and, for the seeds, their mean; MD means are noisy, so each row keeps its own standard error
 in ``sem`` and nothing is extrapolated. Costs are measured in the same study, ``jobs`` MD
 processes at a time (the same for every run): the wall seconds of the sheared runs (packing
@@ -63,8 +65,9 @@ import numpy as np
 
 from stickslip.analysis.agreement import window_statistics
 from stickslip.analysis.ensemble import pooled_statistics
+from stickslip.analysis.equivalence import slips_to_decide
 from stickslip.analysis.slips import slip_statistics
-from stickslip.campaigns.md_answers import knob_differences
+from stickslip.campaigns.md_answers import DEFAULT_TOLERANCES, knob_differences
 from stickslip.campaigns.tradeoff import SLIDING_OBSERVABLE, STICK_SLIP_OBSERVABLES, Resolution
 from stickslip.core.runformat import Run, read_run
 from stickslip.core.tradetable import COLUMNS, settings_text
@@ -75,37 +78,56 @@ from stickslip.orchestrate.parameters import MDParameters
 
 DEFAULT_RUNS = Path("runs") / "md_tradeoff"  # of the current folder
 PLATE = {"m": 20.0, "kappa": 10.0, "preload": 0.25, "V_tr": 0.05, "V_tr_off": 0.005}
-STICK_SLIP_V0 = 0.1
-SLIDING_V0 = 1.0
-KNOBS = ("dt_factor", "kn", "grains", "seed")
+KNOBS = ("dt_factor", "kn", "depth", "grains", "seed")
 SCENES = ("stick-slip", "sliding")
 
 
 @dataclass(frozen=True)
 class Study:
-    """The MD series: each knob's values, varied alone from ``base``.
+    """The MD series: each knob's values, varied alone from ``base``, at one point.
 
     ``base`` holds the settings every run shares (``grains``, ``kn``, ``dt_factor``,
-    ``seed`` and any preparation option); ``Lx`` is ``grains / grains_per_length`` [d_p],
-    so every grain count makes a layer of the same depth.
+    ``seed`` and any preparation option). The ``grains`` series keeps the layer's depth
+    (``Lx = grains / grains_per_length`` [d_p]); the ``depth`` series keeps the base's
+    length and stacks ``depth * Lx`` grains (a depth in grains per d_p of length, the
+    base's ``grains_per_length`` its finest). ``plate`` and the two V0 are the point.
+
+    The default is sized for the equivalence rule
+    (:data:`~stickslip.campaigns.md_answers.DEFAULT_TOLERANCES`): 4 packings of 160 time
+    units give some 40 slips per setting, so that at the measured spreads over slips
+    (relative standard deviations 0.21 for the period and V_m, 0.25 for the slip duration,
+    0.31 for the onset and 0.66 for the deflection drop, docs/md.md) the 90 % interval of a
+    difference from the finest is +-0.08 in the period and V_m, which decides them at their
+    tolerances (0.10, 0.14). The others would take more
+    (:func:`slips_to_decide`); the study says how many.
     """
 
     base: dict = field(
         default_factory=lambda: {"grains": 750, "kn": 2.0e5, "dt_factor": 50.0, "seed": 1}
     )
     grains_per_length: float = 30.0
-    dt_factor: tuple[float, ...] = (50.0, 35.0, 25.0, 10.0)
-    kn: tuple[float, ...] = (2.0e5, 5.0e4, 1.0e4)
-    grains: tuple[int, ...] = (750, 1500, 3000)
+    dt_factor: tuple[float, ...] = (50.0, 35.0, 25.0, 20.0)
+    kn: tuple[float, ...] = (2.0e5, 1.0e5, 5.0e4, 2.0e4)
+    depth: tuple[float, ...] = (30.0, 20.0, 15.0)
+    grains: tuple[int, ...] = (750, 1500)
     seed: tuple[int, ...] = (1, 2, 3, 4)
-    stick_slip_t_end: float = 120.0
+    stick_slip_t_end: float = 160.0
     sliding_t_end: float = 4 * 2 * math.pi * math.sqrt(PLATE["m"] / PLATE["kappa"])
-    replicas: int = 2
+    replicas: int = 4
+    plate: dict = field(default_factory=lambda: dict(PLATE))
+    stick_slip_V0: float = 0.1
+    sliding_V0: float = 1.0
 
     def settings(self, knob: str, value: float) -> dict:
         """The resolution settings of the run with ``knob`` at ``value``."""
         out = {**self.base, knob: value}
-        out["Lx"] = out["grains"] / self.grains_per_length
+        if knob == "depth":
+            Lx = self.base["grains"] / self.grains_per_length
+            del out["depth"]
+            out["grains"] = int(round(value * Lx))
+            out["Lx"] = Lx
+        else:
+            out["Lx"] = out["grains"] / self.grains_per_length
         return out
 
     def series(self) -> list[Resolution]:
@@ -129,28 +151,31 @@ QUICK = Study(
     grains_per_length=5.0,
     dt_factor=(50.0, 10.0),
     kn=(2.0e5,),
+    depth=(5.0, 4.0),
     grains=(60, 120),
     seed=(1,),
     stick_slip_t_end=2.0,
     sliding_t_end=1.0,
     replicas=1,
 )
-"""A smoke version (seconds): two grain counts of a shallow layer, one refused dt."""
+"""A smoke version (seconds): two grain counts and two depths of a shallow layer, one
+refused dt."""
 
 
 def scene_parameters(study: Study, settings: dict, scene: str) -> MDParameters:
     """The validated MD parameters of one run (``scene``: "stick-slip" or "sliding")."""
     if scene == "stick-slip":
-        V0, t_end = STICK_SLIP_V0, study.stick_slip_t_end
+        V0, t_end = study.stick_slip_V0, study.stick_slip_t_end
     else:
-        V0, t_end = SLIDING_V0, study.sliding_t_end
-    return MDParameters(**PLATE, **settings, V0=V0, t_end=t_end)
+        V0, t_end = study.sliding_V0, study.sliding_t_end
+    return MDParameters(**study.plate, **settings, V0=V0, t_end=t_end)
 
 
-def scene_name(scene: str) -> str:
+def scene_name(study: Study, scene: str) -> str:
     """The scene column of the table, e.g. ``stick-slip V0=0.1 kappa=10 preload=0.25``."""
-    V0 = STICK_SLIP_V0 if scene == "stick-slip" else SLIDING_V0
-    return f"{scene} V0={V0:g} kappa={PLATE['kappa']:g} preload={PLATE['preload']:g}"
+    V0 = study.stick_slip_V0 if scene == "stick-slip" else study.sliding_V0
+    plate = study.plate
+    return f"{scene} V0={V0:g} kappa={plate['kappa']:g} preload={plate.get('preload', 0):g}"
 
 
 def check_settings(study: Study) -> tuple[list[Resolution], list[dict]]:
@@ -329,6 +354,9 @@ def convergence_with_slips(statistics: dict) -> dict:
             "exponent": math.nan if fit is None else float(fit),
             "relative_std": std / mean,
             "slips_for_5_percent": (std / (0.05 * mean)) ** 2,
+            "slips_to_decide": slips_to_decide(std / mean, DEFAULT_TOLERANCES[name])
+            if std > 0
+            else math.nan,
             "verdict": record["verdict"],
         }
     return out
@@ -361,7 +389,7 @@ def replica_settings(study: Study, res: Resolution) -> list[dict]:
 
 def _run_task(args) -> tuple:
     """One study run in a worker process: (key, measured answers or the failure)."""
-    key, p, path, cache, quiet, reuse, scene, text = args
+    key, p, path, cache, quiet, reuse, scene, text, processes = args
     try:
         run, prepared = run_md(p, path, cache=cache, quiet=quiet, reuse=reuse)
     except MDRunFailed as err:
@@ -375,6 +403,7 @@ def _run_task(args) -> tuple:
         "cost": run.wall_time_s / p.t_end,
         "packing_s": _preparation_time(p, cache),
         "packing_prepared_now": prepared,
+        "processes": processes,  # MD processes sharing the cores while it ran
     }
     return key, (run, entry), None
 
@@ -434,7 +463,7 @@ def md_tradeoff(
         for text, settings in distinct.items():
             p = scene_parameters(study, settings, scene)
             path = runs / run_file_name(settings, scene)
-            tasks.append(((text, scene), p, path, cache, quiet, reuse, scene, text))
+            tasks.append(((text, scene), p, path, cache, quiet, reuse, scene, text, jobs))
     measured: dict[tuple[str, str], Run] = {}
     record_runs, failed = [], []
     with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
@@ -475,7 +504,7 @@ def md_tradeoff(
             )
             for r in ran
         }
-        rows += series_rows(scene_name(scene), ran, answers)
+        rows += series_rows(scene_name(study, scene), ran, answers)
     slips = {key: slip_statistics(run) for key, run in measured.items() if key[1] == SCENES[0]}
     most = max(slips, key=lambda key: slips[key]["n_slips"])
     record = {
@@ -528,6 +557,7 @@ def convergence_text(record: dict) -> str:
         )
         lines.append(
             f"  {name}: sem/mean {steps}; fitted sem ~ n^{c['exponent']:.2f}; "
-            f"5 % needs ~{c['slips_for_5_percent']:.0f} slips"
+            f"5 % needs ~{c['slips_for_5_percent']:.0f} slips; the equivalence rule at "
+            f"+-{DEFAULT_TOLERANCES[name]:g} ~{c['slips_to_decide']:.0f} per setting"
         )
     return "\n".join(lines)

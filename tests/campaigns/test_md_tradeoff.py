@@ -71,8 +71,12 @@ def test_quick_study_refuses_the_large_step_and_costs_grow_with_grains(quick, tm
         abs(sliding[60.0]["value"] / sliding[120.0]["value"] - 1.0), rel=1e-12
     )
     assert all(r["sem"] > 0 for r in sliding.values())
-    # one run file per setting and scene, checkpoints removed
-    assert len(list(runs.glob("*.h5"))) == 4
+    # the depth series keeps the base's length and stacks depth * Lx grains
+    depth = {r["knob_value"]: r["settings"] for r in rows if r["knob"] == "depth"}
+    assert depth[5.0] == "grains=60 kn=200000 dt_factor=50 seed=1 ke_tol=1e-05 settle_chunk=1 Lx=12"
+    assert depth[4.0].startswith("grains=48 ") and depth[4.0].endswith(" Lx=12")
+    # one run file per setting and scene (the depth's finest is the base), no checkpoints
+    assert len(list(runs.glob("*.h5"))) == 6
     assert not list(runs.glob("*.restart"))
     # rows read back equal rows written
     write_table(rows, tmp_path / "md_tradeoff.csv")
