@@ -22,16 +22,25 @@ from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.paper import FIGURE_NOISES
 from stickslip.core.sweeptable import read_table
 
+SETTINGS = {
+    "grains": "{:.0f} grains",
+    "Lx": "Lx = {:g}",
+    "dy": "dy = {:.3g}",
+    "dt": "dt = {:.3g}",
+    "rtol": "adaptive rtol = {:g}",
+    "xi_c": "xi_c = {:g}",
+    "preload": "preload {:g}",
+    "noise_rate": "noise rate {:g}",
+}
+"""The numerical settings a run file may record, in the order and words of :func:`resolution`."""
+
 
 def resolution(run) -> str:
-    """The numerical settings of a run, in words."""
+    """The numerical settings of a run, in words: those of :data:`SETTINGS` its file records
+    (its time step, else its adaptive tolerance), whichever the model."""
     p = run.parameters
-    if run.model == "pde":
-        steps = f"dt = {p['dt']:g}" if p.get("dt") else f"adaptive rtol = {p['rtol']:g}"
-        return f"dy = {p['dy']:.3g}, {steps}, noise rate {p['noise_rate']:g}"
-    if run.model == "reduced":
-        return f"rtol = {p.get('rtol')}, xi_c = {p['xi_c']:g}, noise rate {p['noise_rate']:g}"
-    return f"{p['grains']} grains, Lx = {p['Lx']:g}, dt = {p['dt']:.3g}, preload {p['preload']:g}"
+    shown = [k for k in SETTINGS if p.get(k) is not None and not (k == "rtol" and p.get("dt"))]
+    return ", ".join(SETTINGS[k].format(p[k]) for k in shown)
 
 
 def _fmt(x, digits=4) -> str:
@@ -81,6 +90,17 @@ def coexistence_window(rows: list[dict], kappa: float) -> tuple[float, float] | 
     return (both[0], both[-1]) if both else None
 
 
+MD_RUNS = ("md_V0.01", "md_V0.1")
+"""The MD runs of a figures folder: their means over slips carry their standard errors."""
+ONSET_NOTES = {
+    "fig2_pde_V0.01": "above the stuck state's linear threshold 0.3534; weak noise cannot "
+    "undercut it (README)",
+    "fig2_reduced_V0.01": "its growth rate ignores diffusion and the depth dependence",
+    "md_V0.01": "small system; one event per few hundred time units",
+}
+"""The runs whose slip onsets the table compares with the paper's, and a note on each."""
+
+
 def table_rows(runs: Path) -> list[dict]:
     """One row per number the paper states."""
     rows = []
@@ -100,23 +120,19 @@ def table_rows(runs: Path) -> list[dict]:
         "computed from the GL parameters",
     )
     stats = {}
-    for name in ("fig2_pde_V0.01", "fig2_reduced_V0.01", "md_V0.01"):
+    for name in ONSET_NOTES:
         run = load_run(runs / f"{name}.h5")
         stats[name] = (run, slip_statistics(run))
-    for run, s in stats.values():
+    for name, note in ONSET_NOTES.items():
+        run, s = stats[name]
         add(
             "slip onset at delta(0) = |sigma|/m ~ 0.32 (V0 = 0.01)",
             with_events(s, "onset_stress_ratio")
-            if run.model == "md"
+            if name in MD_RUNS
             else _fmt(s["onset_stress_ratio_mean"]),
             run.model,
             resolution(run),
-            {
-                "pde": "above the stuck state's linear threshold 0.3534; weak noise cannot "
-                "undercut it (README)",
-                "reduced": "its growth rate ignores diffusion and the depth dependence",
-                "md": "small system; one event per few hundred time units",
-            }[run.model],
+            note,
         )
     for name in ("fig2_pde_V0.01", "fig2_reduced_V0.01"):
         run, s = stats[name]
@@ -213,7 +229,7 @@ def write_report(folder: str | Path, captions: dict[str, str] | None = None) -> 
         parts.append(html_table(record))
         if (folder / "crosscheck.png").exists():
             parts.append("<img src='crosscheck.png' style='max-width:100%'>")
-    for name in ("md_V0.01", "md_V0.1"):
+    for name in MD_RUNS:
         if (folder / "runs" / f"{name}.h5").exists():
             run = load_run(folder / "runs" / f"{name}.h5")
             title = f"MD slip statistics and their convergence: {name} ({resolution(run)})"

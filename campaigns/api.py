@@ -104,11 +104,10 @@ def scene(name: str | os.PathLike, *, dry_run: bool = False) -> dict:
     """A scene (a shipped name such as ``fig2_period``, or a TOML file): the model the
     cheapest to meet its tolerance, why, and (unless ``dry_run``) its answer with its error
     bound (:mod:`stickslip.campaigns.scenes`)."""
-    from stickslip.campaigns.scenes import MD_QUESTIONS, answer, choose, load_table, read_scene
+    from stickslip.campaigns.scenes import answer, asks_md, choose, load_table, read_scene
 
     chosen = read_scene(name)
-    md = chosen.question in MD_QUESTIONS or chosen.model == "md"
-    choice = choose(chosen, [] if md else load_table())
+    choice = choose(chosen, [] if asks_md(chosen) else load_table())
     found = {
         "question": chosen.question,
         "tolerance": chosen.tolerance,

@@ -72,7 +72,8 @@ class Model:
     noise_per_step : bool
         The noise is drawn per time step (the paper's xi per step then fixes the step).
     separate_process : bool
-        Each run is a process of its own (LAMMPS: contact history), continued from its file.
+        Each run is a process of its own (LAMMPS: contact history), continued from its file:
+        the MD, whose answers a scene asking for it takes (no trade table).
     sliding_threshold : callable or None
         ``sliding_threshold(p, settings)`` -> the V0 above which its steady sliding is
         linearly stable, without time runs (None: found from time runs, where needed).

@@ -17,11 +17,13 @@ A scene file (TOML)::
 The choice: the table's rows for the question at the table scene nearest to the scene's
 (V0, kappa), in log distance; outside the table's range (no scene within a factor 2), each
 resolution's worst error and highest cost over the scenes it was measured at, as said in
-the reason. A row's error bound is ``SAFETY`` times its measured error, and for the PDE at
-least ``SAFETY`` times the spread over noise seeds (no resolution beats it). The cheapest
-row whose bound meets the tolerance wins; its bound is reported with the answer.
+the reason. A row's error bound is ``SAFETY`` times its measured error, and at least
+``SAFETY`` times the spread over noise seeds that the table measured for its model (the
+PDE's; no resolution beats it). The cheapest row whose bound meets the tolerance wins; its
+bound is reported with the answer.
 Questions about grains (``MD_QUESTIONS``: dilation, the distribution of drop sizes)
-go to MD, which reports its standard error over the slips instead.
+go to MD, which reports its standard error over the slips instead; so does a scene that
+asks for a model running in a process of its own (the MD, :func:`asks_md`).
 
 A stick-slip statistic asked of the MD (``model = "md"``) may be answered by a calibrated
 continuum instead, where the committed cross-check (:mod:`stickslip.campaigns.crosscheck`)
@@ -152,6 +154,16 @@ def read_scene(name: str | Path) -> Scene:
     return scene
 
 
+def asks_md(scene: Scene, model: str | None = None) -> bool:
+    """Whether the MD answers the scene (or a calibrated continuum in its stead), without
+    the trade table: a question about grains, or a model asked for (``model``, else the
+    scene's) that runs in a process of its own (:attr:`registry.Model.separate_process`)."""
+    asked = model or scene.model
+    return scene.question in MD_QUESTIONS or (
+        asked is not None and registry.get(asked).separate_process
+    )
+
+
 @dataclass(frozen=True)
 class Choice:
     """The model and resolution picked for a scene, and why; ``constants``: a calibration's,
@@ -201,7 +213,7 @@ def choose(scene: Scene, rows: list[dict], model: str | None = None) -> Choice:
         raise ParameterError(
             [f"model = {model!r} does not answer {scene.question} (valid: {', '.join(able)})"]
         )
-    if scene.question in MD_QUESTIONS or model == "md":
+    if asks_md(scene, model):
         stand_in, why_not = (None, "") if scene.question in MD_QUESTIONS else stand_in_for_md(scene)
         return stand_in if stand_in is not None else _md_choice(scene, why_not)
     mine = [r for r in rows if r["observable"] == scene.question]
@@ -239,12 +251,14 @@ def choose(scene: Scene, rows: list[dict], model: str | None = None) -> Choice:
             worst = max(found, key=lambda r: r["rel_error"])
             errors[key] = {**worst, "cost": max(r["cost"] for r in found)}
         in_scene = mine
-    floor = _seed_spread(in_scene)
+    floors = {  # each model's seed spread, where the table measured one (else 0)
+        name: _seed_spread([r for r in in_scene if r["model"] == name]) for name, _ in errors
+    }
     candidates = []
     for (name, settings), r in errors.items():
         if r["knob"] == "seed" or (model is not None and name != model):
             continue
-        error = max(r["rel_error"], floor) if name == "pde" else r["rel_error"]
+        error = max(r["rel_error"], floors[name])
         candidates.append((r["cost"], SAFETY * error, r, name, settings))
     feasible = [c for c in candidates if c[1] <= scene.tolerance]
     if not feasible:
@@ -259,13 +273,10 @@ def choose(scene: Scene, rows: list[dict], model: str | None = None) -> Choice:
             ]
         )
     cost, bound, r, name, settings = min(feasible, key=lambda c: (c[0], c[1]))
+    floor = floors[name]
     reason = (
         f"cheapest whose error bound ({SAFETY:g} x the measured {r['rel_error']:.2g}"
-        + (
-            f", at least {SAFETY:g} x the seed spread {floor:.2g}"
-            if name == "pde" and floor
-            else ""
-        )
+        + (f", at least {SAFETY:g} x the seed spread {floor:.2g}" if floor else "")
         + f") meets the tolerance {scene.tolerance:g}; {where}; "
         f"{len(feasible)} of {len(candidates)} candidates meet it"
     )

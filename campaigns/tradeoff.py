@@ -223,13 +223,15 @@ def _stick_slip_rows(
         announce(f"{scene}: {res.model} {settings_text(res.settings)}: {wall:.2f} s")
         results.append((res, answers, wall))
     # the reference: Richardson in dy at the finest time control
-    by_dy = {r.knob_value: a for r, a, _ in results if r.model == "pde" and r.knob == "dy"}
+    dy_series = [(r, a) for r, a, _ in results if r.knob == "dy"]  # the study's grid series
+    by_dy = {r.knob_value: a for r, a in dy_series}
+    reference_model = dy_series[0][0].model
     fine, coarse = sorted(by_dy)[:2]
     time_check = next(
         (
             a
             for r, a, _ in results
-            if r.knob == "rtol" and r.model == "pde" and r.knob_value == 1e-5
+            if r.knob == "rtol" and r.model == reference_model and r.knob_value == 1e-5
         ),
         None,
     )
@@ -259,7 +261,7 @@ def _sliding_rows(study: Study, announce: Callable[[str], None]) -> list[dict]:
         value, wall, t_span = sliding_stress(res, p, study.sliding_t_end)
         announce(f"{scene}: {res.model} {settings_text(res.settings)}: {wall:.3f} s")
         results.append((res, value, wall, t_span))
-    by_dy = {r.knob_value: v for r, v, _, _ in results if r.model == "sliding"}
+    by_dy = {r.knob_value: v for r, v, _, _ in results if r.knob == "dy"}  # the direct solver's
     fine, coarse = sorted(by_dy)[:2]
     reference = richardson(by_dy[fine], by_dy[coarse], coarse / fine)
     source = f"sliding solver dy->0 (Richardson, dy = {fine:g}, {coarse:g})"

@@ -134,7 +134,7 @@ def cmd_tradeoff(args: argparse.Namespace) -> int:
 
 
 def cmd_scene(args: argparse.Namespace) -> int:
-    from stickslip.campaigns.scenes import MD_QUESTIONS, answer, choose, load_table, read_scene
+    from stickslip.campaigns.scenes import answer, asks_md, choose, load_table, read_scene
 
     raise_problems([None if args.model is None else one_of("model", args.model, registry.names())])
     scene = read_scene(args.file)
@@ -144,8 +144,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
     if args.seeds is not None:
         raise_problems([in_range("seeds", args.seeds, 1, 10_000)])
         scene = dataclasses.replace(scene, md={**scene.md, "seeds": args.seeds})
-    md = scene.question in MD_QUESTIONS or (args.model or scene.model) == "md"
-    rows = [] if md else load_table(args.table)
+    rows = [] if asks_md(scene, args.model) else load_table(args.table)
     choice = choose(scene, rows, args.model)
     report = {
         "scene": scene.name,

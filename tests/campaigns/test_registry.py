@@ -1,13 +1,16 @@
-"""The model registry: models found by name, their settings checked, and a model added by one
+"""The model registry: models found by name, their settings checked, a model added by one
 file and one registration (the footnote's saddle-node variant) running through every
-command that takes a model."""
+command that takes a model, and a model registered for one test treated by its hooks and
+its measurements, not by its name."""
 
+import dataclasses
 import json
 
 import pytest
 
 from stickslip.analysis import load_run
 from stickslip.campaigns import registry
+from stickslip.campaigns.scenes import Scene, asks_md, choose, read_scene
 from stickslip.cli import main
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.core.sweeptable import read_table
@@ -78,3 +81,63 @@ def test_a_setting_the_model_lacks_is_refused_on_the_command_line(tmp_path, caps
     assert main(["continuum", "--model", "pde", "--solid-shift", "1e-3", "--out", str(out)]) == 2
     assert "solid_shift = 0.001: model 'pde' does not take it" in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.fixture
+def register(monkeypatch):
+    """Register a throwaway model for one test (the registry is restored after it)."""
+
+    def add(name: str, **hooks) -> registry.Model:
+        model = registry.Model(
+            name=name,
+            summary="a throwaway model",
+            parameters=ContinuumParameters,
+            answers=frozenset({registry.STICK_SLIP}),
+            run=registry.get("pde").run,
+            **hooks,
+        )
+        monkeypatch.setitem(registry.MODELS, name, model)
+        return model
+
+    return add
+
+
+def test_a_new_model_of_its_own_process_sends_its_scenes_to_the_md(register):
+    register("lattice")
+    register("lattice-md", separate_process=True)
+    scene = read_scene("fig2_period")
+    assert not asks_md(scene) and not asks_md(scene, "lattice")
+    assert asks_md(scene, "lattice-md") and asks_md(dataclasses.replace(scene, model="lattice-md"))
+    assert asks_md(read_scene("fig4_dilation"))
+    assert choose(scene, [], "lattice-md") == choose(scene, [], "md")  # no trade table read
+    assert "does not hold it" in choose(scene, [], "lattice").reason  # the table's route
+
+
+def test_a_new_model_takes_the_seed_spread_measured_for_it_as_its_error_floor(register):
+    register("lattice")
+    where = "stick-slip V0=0.01 kappa=2.7"
+
+    def row(model, knob, settings, value, cost):
+        return {
+            "scene": where,
+            "model": model,
+            "knob": knob,
+            "settings": settings,
+            "observable": "period",
+            "value": value,
+            "reference": 1.0,
+            "rel_error": abs(value - 1.0),
+            "cost": cost,
+        }
+
+    rows = [
+        row("lattice", "dy", "dy=0.1", 1.001, 1.0),
+        row("lattice", "seed", "dy=0.1 seed=1", 1.051, 1.0),  # its seeds scatter by 0.05
+        row("reduced", "rtol", "rtol=0.001", 1.002, 2.0),  # no seeds measured: no floor
+    ]
+    loose = choose(Scene("period", tolerance=0.5), rows)
+    assert loose.model == "lattice" and loose.bound == pytest.approx(0.1)
+    assert "seed spread 0.05" in loose.reason
+    strict = choose(Scene("period", tolerance=0.05), rows)
+    assert strict.model == "reduced" and strict.bound == pytest.approx(0.004)
+    assert "seed spread" not in strict.reason
