@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stickslip.analysis.statistics import Summary, summarize
+from stickslip.analysis.statistics import Summary, block_means, summarize
 from stickslip.core.runformat import Run
 
 
@@ -49,11 +49,10 @@ def window_statistics(run: Run, name: str, t_min: float, blocks: int = 10) -> Wi
             f"blocks = {blocks} for {len(window)} samples after t = {t_min:g}; valid range "
             f"[2, {len(window) // 2}]"
         )
-    parts = np.array_split(window, blocks)
     return WindowStatistics(
         name,
-        summarize([p.mean() for p in parts]),
-        summarize([p.std(ddof=1) for p in parts]),
+        summarize(block_means(window, blocks)),
+        summarize([p.std(ddof=1) for p in np.array_split(window, blocks)]),
     )
 
 

@@ -58,6 +58,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import solve_banded
 from scipy.optimize import least_squares
 
+from stickslip.analysis.statistics import block_means
 from stickslip.continuum.order_parameter import (
     DEFAULT_DY,
     bistability_edge,
@@ -1175,8 +1176,8 @@ def fit_relaxation(
 def block_mean(x: np.ndarray, n_blocks: int = N_BLOCKS) -> tuple[np.ndarray, np.ndarray]:
     """Mean along axis 0 and its standard error from contiguous block means.
 
-    The samples are split into ``n_blocks`` contiguous blocks of (nearly) equal length; the
-    error is the standard deviation of the block means over sqrt(n_blocks). For correlated
+    The error is the standard deviation of the ``n_blocks`` block means
+    (:func:`stickslip.analysis.statistics.block_means`) over sqrt(n_blocks). For correlated
     samples it is right when a block is longer than the correlation time.
 
     Raises
@@ -1191,7 +1192,7 @@ def block_mean(x: np.ndarray, n_blocks: int = N_BLOCKS) -> tuple[np.ndarray, np.
             in_range("samples in the steady part", x.shape[0], n_blocks, math.inf),
         ]
     )
-    blocks = np.array([b.mean(axis=0) for b in np.array_split(x, n_blocks, axis=0)])
+    blocks = block_means(x, n_blocks)
     return x.mean(axis=0), blocks.std(axis=0, ddof=1) / math.sqrt(n_blocks)
 
 

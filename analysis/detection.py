@@ -1,4 +1,4 @@
-"""Finding slip intervals in a time series: three detectors and the smoothing they share.
+"""Finding slip intervals in a time series: two detectors and the smoothing they share.
 
 Every detector returns sample index pairs ``(start, stop)``: ``start`` is the first sample of
 the event, ``stop`` the first sample after it (``None`` if the series ends inside it).
@@ -9,8 +9,6 @@ the event, ``stop`` the first sample after it (``None`` if the series ends insid
 * :func:`force_drop_intervals` – a fall of the spring force by at least ``drop`` from its
   running maximum, ended when the force turns up again by ``drop/4`` (a slip unloads the
   spring; creep and noise do not unload it that far).
-* kinetic-energy bursts: :func:`hysteresis_intervals` on the plate's kinetic energy per unit
-  length, m V^2/2 (see :func:`stickslip.analysis.slips.detect_slips`).
 
 ``smooth`` is a running mean over a time window (on uneven sampling too); ``min_duration``
 drops events shorter than that (:func:`drop_short`); :func:`merge_close` joins events

@@ -1,15 +1,12 @@
 """Slip events and their statistics, from any run file's time series.
 
-Events come from one of three detectors (:mod:`stickslip.analysis.detection`), chosen by ``method``:
+Events come from one of two detectors (:mod:`stickslip.analysis.detection`), chosen by ``method``:
 
 * ``"velocity"`` (default): the plate velocity rises to ``v_on`` and falls below ``v_off``.
   For the continuum models both default to the model's V_tr, so an event is exactly a slip
   phase; for MD (noisy) use hysteresis, e.g. ``v_on = 0.02, v_off = 0.005``.
 * ``"force"``: the spring force falls by at least ``force_drop`` (default 0.01 m, i.e. a
   stress-ratio drop of 0.01) from its running maximum.
-* ``"kinetic"``: bursts of kinetic energy per unit length: the series' ``kinetic_energy``
-  (the grains', written by MD runs) if present, else the plate's m V^2/2; thresholds
-  m v_on^2/2 and m v_off^2/2.
 
 ``smooth`` (a time window) averages the detector's signal first. Velocity crossings are
 interpolated linearly between samples, and the stresses and deflections at onset and end are
@@ -58,7 +55,7 @@ from stickslip.analysis.statistics import CONVERGENCE_RULE, convergence, summari
 from stickslip.core.runformat import Run
 from stickslip.core.validation import non_negative, one_of, positive, raise_problems
 
-METHODS = ("velocity", "force", "kinetic")
+METHODS = ("velocity", "force")
 REGIMES = ("stuck", "stick-slip", "sliding", "oscillating sliding")
 SLIDING_REGIMES = ("sliding", "oscillating sliding")
 """The regimes of a plate that never re-sticks after its first slip."""
@@ -170,15 +167,8 @@ def precursor_lead(run: Run, onset: float, since: float, drop: float) -> float:
 
 def _intervals(run: Run, method: str, v_on: float, v_off: float, window: float, force_drop: float):
     s = run.series
-    m = float(run.parameters["m"])
     if method == "force":
         return force_drop_intervals(s.t, smooth(s.t, s.F, window), force_drop), None
-    if method == "kinetic":
-        energy = s.extra.get("kinetic_energy")
-        energy = 0.5 * m * s.V**2 if energy is None else energy
-        signal = smooth(s.t, energy, window)
-        on, off = 0.5 * m * v_on**2, 0.5 * m * v_off**2
-        return hysteresis_intervals(s.t, signal, on, off), None
     signal = smooth(s.t, s.V, window)
     return hysteresis_intervals(s.t, signal, v_on, v_off), signal
 

@@ -1,5 +1,6 @@
 """Statistics over slip events: means with standard errors, distributions, and the
-convergence of a mean with the number of events (the last-half running-mean rule)."""
+convergence of a mean with the number of events (the last-half running-mean rule); and the
+block means of a correlated series, whose scatter gives a mean's standard error."""
 
 from __future__ import annotations
 
@@ -28,6 +29,16 @@ def summarize(values) -> Summary:
         return Summary(float(v[0]), math.nan, math.nan, 1)
     std = float(np.std(v, ddof=1))
     return Summary(float(v.mean()), std / math.sqrt(v.size), std, int(v.size))
+
+
+def block_means(x: np.ndarray, n_blocks: int) -> np.ndarray:
+    """The means along axis 0 of ``x`` cut into ``n_blocks`` contiguous blocks of (nearly)
+    equal length (lengths differ by at most one; ``np.array_split``).
+
+    Their scatter gives the standard error of a mean of correlated samples, right when a
+    block is longer than the correlation time. Callers check that each block holds samples.
+    """
+    return np.array([b.mean(axis=0) for b in np.array_split(x, n_blocks, axis=0)])
 
 
 def ccdf(values) -> tuple[np.ndarray, np.ndarray]:

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from stickslip.cli.options import add_backend
-from stickslip.core.validation import ParameterError, in_range, one_of, raise_problems
+from stickslip.core.validation import in_range, one_of, raise_problems
 from stickslip.orchestrate.launch import RESTART_EVERY
 from stickslip.orchestrate.parameters import MDParameters, settable_fields
 
@@ -40,26 +40,17 @@ def options_for(p: MDParameters) -> list[str]:
 
 
 def add_md_options(parser: argparse.ArgumentParser) -> None:
-    """The MD parameters as options (every default shown; ``--dump-every`` points to
-    ``--dump-interval``)."""
+    """The MD parameters as options (every default shown)."""
     defaults = MDParameters()
     group = parser.add_argument_group("MD parameters (units: d_p, m_p, g)")
     for option, (attr, kind, text) in MD_OPTIONS.items():
         default = getattr(defaults, attr)
         shown = "t_c/dt-factor" if default is None else f"{default:g}"
         group.add_argument(option, dest=attr, type=kind, help=f"{text} (default {shown})")
-    group.add_argument("--dump-every", type=int, default=None, help=argparse.SUPPRESS)
 
 
 def given_parameters(args: argparse.Namespace) -> dict:
     """The MD parameters given on the command line (the others keep their defaults)."""
-    if args.dump_every is not None:
-        raise ParameterError(
-            [
-                f"dump_every = {args.dump_every}: the trajectory's cadence is a time now; give "
-                "--dump-interval TIME (N samples = N x --sample-interval)"
-            ]
-        )
     found = {attr: getattr(args, attr) for attr, _, _ in MD_OPTIONS.values()}
     return {attr: value for attr, value in found.items() if value is not None}
 
@@ -101,11 +92,7 @@ def cmd_md(args: argparse.Namespace) -> int:
         )
     if args.resume is None and args.out is None:
         problems.append("out is missing: give --out RUN.h5 (or --resume RUN.h5)")
-    try:
-        given = given_parameters(args)
-    except ParameterError as err:
-        problems += err.problems
-        given = {}
+    given = given_parameters(args)
     job = MDJob(
         out=str(args.out or args.resume),
         parameters=given,

@@ -150,7 +150,7 @@ def model_settings(args: argparse.Namespace, model: str) -> dict:
 
 def add_detection(parser: argparse.ArgumentParser) -> None:
     g = parser.add_argument_group("slip detection (see analysis/slips.py)")
-    g.add_argument("--method", default="velocity", help="velocity (default), force or kinetic")
+    g.add_argument("--method", default="velocity", help="velocity (default) or force")
     g.add_argument(
         "--v-on",
         type=float,

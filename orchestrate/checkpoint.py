@@ -183,10 +183,8 @@ class SavedRun:
 
     @property
     def parameters(self) -> dict:
-        """The run's :class:`~stickslip.orchestrate.parameters.MDParameters` fields, as given
-        (a trajectory cadence stored as ``dump_every`` samples comes back as its time)."""
-        stored = json.loads(self.run.attrs["md_parameters_json"])
-        return asdict(MDParameters.from_stored(stored))
+        """The run's :class:`~stickslip.orchestrate.parameters.MDParameters` fields, as given."""
+        return asdict(MDParameters(**json.loads(self.run.attrs["md_parameters_json"])))
 
     @property
     def t(self) -> float:

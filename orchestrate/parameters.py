@@ -10,43 +10,29 @@ on: kn = 2e5 m_p g/d_p, kt = 2/7 kn, gamma_n = 50 sqrt(g/d_p), mu = 0.5. The tan
 damping default gamma_t = gamma_n/2 is LAMMPS's (its ``NULL`` value), not a number of those
 papers. The time step is the binary collision time t_c of the lightest pair of grains divided
 by ``dt_factor`` = 50 (Silbert et al. use dt = 1e-4 with t_c ~ 5e-3 for unit grains, i.e.
-t_c/50); a dt above t_c/25 is refused: ``studies/md_energy_drift.py`` integrates an undamped,
-frictionless packing and finds its energy error within 5 % of the initial kinetic energy over
-5 time units up to dt = t_c/25 and above it from t_c/20 on (table in docs/md.md). The same
-resolution is asked of the plate on its spring: a period 2 pi sqrt(m/kappa) of at least
-2 x 25 steps.
+t_c/50); a dt above t_c/25 is refused, the bound on the energy error that
+``studies/md_energy_drift.py`` measures (docs/md.md, "Energy conservation and the time-step
+bound"). The same resolution is asked of the plate on its spring: a period 2 pi sqrt(m/kappa)
+of at least 2 x 25 steps.
 
 These rules keep the preparation (:mod:`stickslip.orchestrate.packing`) from failing after it
-has started; each was found by the search of ``tests/orchestrate/test_md_extremes.py`` and
-measured on packings of 60 grains under Lx = 20 (ke_tol = 1e-5):
+has started; each was found by the search of ``tests/orchestrate/test_md_extremes.py``, and
+the measurements behind them are in docs/md.md ("What the preparation's limits rest on"):
 
-* the plate mass m is at most 400: at m = 800 (kn = 2e5, mu = 5) the plate did not settle
-  in 400 time units, bursts of motion starting again and again;
+* the plate mass m is at most 400 (heavier plates did not settle);
 * the contacts must hold the load: the bottom row carries the plate and the layer, m plus
-  the grains' weight per length W, so its contacts overlap by about (m + W)/kn, at most 5 %
-  of the smallest grain diameter: from about 0.3 d_p grains were pressed through the bottom
-  row (lost atoms), from about 0.1 the plate did not settle in 100 time units;
-* the plate must settle within the checks allowed, settle_chunk x settle_chunks: the time it
-  took, from 11 (m = 20, kn = 2e5) to 239 time units (m = 800, kn = 2e4), grows with m and
-  falls with kn; at m = 200 it was longest at mu = 10 (of mu = 0, 0.1, 0.5, 2, 5, 10), where
-  206 (m/200)^0.8 (kn/2e4)^-0.27 matched it within 2 % at m = 100 ... 400, kn = 2e4 ... 2e5
-  and overestimated it by 17 to 23 % at m = 20, kn = 4e3 and m = 200, kn = 2e6 (light plates
-  on stiff contacts took up to 1.2 times it: 21 at m = 20, kn = 2e5, mu = 0). The estimate
-  used, 20 + 250 (m/200)^0.8 (kn/2e4)^-0.27, is above every time measured at m <= 400
-  (polydispersity 0 to 0.49, gamma_n 12.5 to 200). Undamped contacts are outside it: with
-  gamma_n = 0 (mu = 0.5, m = 200, kn = 2e4) the plate took 471, 1.7 times the estimate.
-  Frictionless grains (mu = 0) in a thin monodisperse layer kept sliding long after the plate
-  stopped: 41 grains under Lx = 20 took 44, 158 and 214 time units (seeds 2, 3, 1; the
-  estimate 41), 80 grains 36, mu = 0.001 42, polydispersity 0.2 26; so below mu = 0.001 the
-  estimate is taken 6 times. With neither damping nor friction (gamma_n = mu = 0) nothing dissipates
-  and the grains never settle: refused.
+  the grains' weight per length W, so its contacts overlap by about (m + W)/kn, which must
+  be at most 5 % of the smallest grain diameter (deeper overlaps pressed grains through the
+  bottom row or kept the plate from settling);
+* the plate must settle within the checks allowed, settle_chunk x settle_chunks, against the
+  estimate 20 + 250 (m/200)^0.8 (kn/2e4)^-0.27 of the time it takes, taken 6 times below
+  mu = 0.001 (frictionless grains in a thin layer keep sliding after the plate stopped);
+  undamped contacts (gamma_n = 0) are outside the estimate, and with neither damping nor
+  friction (gamma_n = mu = 0) nothing dissipates and the grains never settle: refused.
 
 A friction coefficient between 0 and 1e-12 is refused too: LAMMPS caps a contact's tangential
 force at mu |F_n| by rescaling its stored tangential displacement, which at such mu is
-round-off, so the restart file does not give back the tangential forces (measured on 21
-grains under Lx = 10 and 60 under Lx = 20: mu = 1e-16 and above ran; at 1e-20, 1e-25, 1e-30
-and 5.9e-33 the sums came back off by up to 24 % and the run was refused, "LAMMPS did not
-restore the contact history").
+round-off, so the restart file does not give back the tangential forces.
 """
 
 from __future__ import annotations
@@ -345,7 +331,8 @@ class MDParameters:
 
     def _settling_problems(self) -> list[str | None]:
         """A layer that cannot settle: no dissipation, contacts too soft for the load, or a
-        plate slower to settle than the checks allow (measured rules, module docstring)."""
+        plate slower to settle than the checks allow (the module docstring's rules, measured
+        in docs/md.md)."""
         found: list[str | None] = []
         if self.gamma_n == 0 and self.mu == 0:
             found.append(
@@ -438,7 +425,7 @@ class MDParameters:
     def plate_settling_time(self) -> float:
         """Estimated time the plate and the layer under it take to settle in the preparation
         [sqrt(d_p/g)]: 20 + 250 (m/200)^0.8 (kn/2e4)^-0.27, 6 times that below mu = 0.001
-        (measured, module docstring)."""
+        (measured: docs/md.md, "What the preparation's limits rest on")."""
         core = SETTLE_SCALE * (self.m / 200.0) ** SETTLE_M_EXP * (self.kn / 2e4) ** SETTLE_KN_EXP
         return (SETTLE_BASE + core) * (FRICTIONLESS_SETTLING if self.mu < FRICTIONLESS_MU else 1.0)
 
@@ -575,18 +562,6 @@ class MDParameters:
             dump_steps=self.dump_steps,
         )
         return out
-
-    @classmethod
-    def from_stored(cls, fields: dict) -> MDParameters:
-        """The parameters a run file stored (``md_parameters_json``), also from files written
-        before the trajectory's cadence was a time (``dump_every`` contact samples)."""
-        fields = dict(fields)
-        if "dump_every" in fields:
-            samples = fields.pop("dump_every")
-            if samples:
-                base = cls(**{**fields, "dump_interval": 0.0})
-                fields["dump_interval"] = samples * base.n_sample * base.time_step
-        return cls(**fields)
 
 
 def _subnormal(name: str, value: object, derived: bool = False) -> str | None:

@@ -125,12 +125,11 @@ def _sawtooth(rng, noise=0.0):
     return _run(t, V, sigma=-F, Delta=Delta)
 
 
-def test_force_drop_and_kinetic_detectors_find_the_same_slips(rng):
+def test_force_drop_and_velocity_detectors_find_the_same_slips(rng):
     run = _sawtooth(rng, noise=0.02)
     by_velocity = detect_slips(run, v_on=0.02, v_off=0.005)
     by_force = detect_slips(run, method="force", force_drop=0.5, smooth_window=0.5)
-    by_energy = detect_slips(run, method="kinetic", v_on=0.02, v_off=0.005)
-    assert len(by_velocity) == len(by_force) == len(by_energy) == 6
+    assert len(by_velocity) == len(by_force) == 6
     # the 0.5-wide running mean rounds the force's peak and moves it up to 0.25 earlier
     np.testing.assert_allclose([e.onset for e in by_force], np.arange(6) * 60 + 55, atol=0.3)
     # the last fall runs into the end of the series; the others drop by 1.5, read off the
@@ -139,10 +138,6 @@ def test_force_drop_and_kinetic_detectors_find_the_same_slips(rng):
     assert not by_force[-1].complete
     np.testing.assert_allclose([e.force_drop for e in by_force[:-1]], 1.5, atol=0.16)
     np.testing.assert_allclose([e.recurrence for e in by_velocity[1:]], 60.0, atol=0.05)
-    # a grains' kinetic energy series, when present, is what "kinetic" uses
-    burst = 0.5 * M * np.where(run.series.V > 0.05, 1.0, 0.0)
-    run.series.extra["kinetic_energy"] = burst
-    assert len(detect_slips(run, method="kinetic", v_on=0.2)) == 6
     assert force_drop_intervals(run.series.t, np.zeros(10), drop=1.0) == []
 
 

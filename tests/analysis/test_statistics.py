@@ -7,6 +7,7 @@ import pytest
 
 from stickslip.analysis.statistics import (
     CONVERGENCE_BAND,
+    block_means,
     ccdf,
     convergence,
     histogram,
@@ -23,6 +24,17 @@ def test_summary_of_a_known_sample(rng):
     assert s.sem == pytest.approx(s.std / 20)
     assert abs(s.mean - 3.0) < 3 * s.sem
     assert math.isnan(summarize([1.0]).sem) and summarize([]).n == 0
+
+
+def test_block_means_of_contiguous_blocks():
+    """Ten samples in three contiguous blocks of 4, 3 and 3 (the first the longer), each
+    column of a profile series on its own."""
+    x = np.arange(10.0)
+    np.testing.assert_array_equal(block_means(x, 3), [1.5, 5.0, 8.0])
+    profiles = np.column_stack([x, -2.0 * x])
+    np.testing.assert_array_equal(
+        block_means(profiles, 3), [[1.5, -3.0], [5.0, -10.0], [8.0, -16.0]]
+    )
 
 
 def test_ccdf_and_histogram_of_exponential_drops(rng):

@@ -118,13 +118,6 @@ def test_dump_interval_is_validated_before_any_work(tmp_path, capsys):
     assert not list(tmp_path.iterdir())
 
 
-def test_dump_every_in_samples_is_refused_with_a_pointer(tmp_path, capsys):
-    assert main(["md", "--dump-every", "2", "--out", str(tmp_path / "r.h5")]) == 2
-    err = capsys.readouterr().err
-    assert "dump_every = 2" in err and "--dump-interval" in err and len(err.splitlines()) == 1
-    assert not list(tmp_path.iterdir())
-
-
 def test_analyze_refuses_a_trajectory_for_a_continuum_run(tmp_path, capsys):
     run = tmp_path / "pde.h5"
     args = ["continuum", "--model", "reduced", "--t-end", "20", "--quiet", "--out", str(run)]

@@ -21,7 +21,8 @@ Properties, checked on every accepted step (each could fail):
   inertia may carry it on), and the layer only resists motion (sigma V <= 0);
 * the plate's energy balance holds in every slip (:func:`energy_balance`): spring work =
   dissipation + change of kinetic energy, within a tolerance derived from the integrator's
-  rtol (:func:`energy_tolerance`);
+  rtol (:func:`energy_tolerance`); the balance with the spring's elastic energy and Eq. 4
+  recomputed from the stored profiles, at pinned tolerances, is test_energy_balance.py's;
 * the switch record agrees with V (:func:`check_switch_record`): a step taken in stick ends
   with |V| < V_tr, one in slip with |V| or the velocity the layer would hold the plate at no
   smaller, except the step that ends on a switch, which ends just past it (within the
