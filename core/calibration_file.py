@@ -438,6 +438,33 @@ def read_calibration(path: str | os.PathLike) -> Calibration:
     )
 
 
+def at_sliding_tolerance(folder: str | os.PathLike, tolerance: float) -> Path:
+    """The calibration file in ``folder`` (``*.toml``) fitted at ``tolerance``: the one whose
+    ``sliding_tolerance`` equals it to 1e-12 relative.
+
+    Raises
+    ------
+    ParameterError
+        No such file in the folder (the tolerances it has are named), or more than one.
+    """
+    found = {}
+    for path in sorted(Path(folder).glob("*.toml")):
+        try:
+            found[path] = read_calibration(path).sliding_tolerance
+        except ParameterError:
+            continue  # not a calibration file
+    matches = [p for p, tol in found.items() if math.isclose(tol, tolerance, rel_tol=1e-12)]
+    if len(matches) != 1:
+        have = ", ".join(f"{tol:g} ({p.name})" for p, tol in found.items()) or "none"
+        raise ParameterError(
+            [
+                f"sliding_tolerance = {tolerance:g}: {len(matches)} calibration files in "
+                f"{folder} fitted at it; the folder has {have}"
+            ]
+        )
+    return matches[0]
+
+
 def draw_constants(
     values: dict[str, float],
     covariance: tuple[tuple[str, ...], np.ndarray] | None,

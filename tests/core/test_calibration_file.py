@@ -13,6 +13,7 @@ from stickslip.core.calibration_file import (
     CONSTANT_NAMES,
     CalibratedConstant,
     Gate,
+    at_sliding_tolerance,
     calibration_text,
     read_calibration,
     read_constants,
@@ -167,3 +168,16 @@ def test_a_covariance_that_is_not_positive_definite_is_refused_in_one_line(tmp_p
         read_calibration(path)
     (line,) = str(err.value).split("\n")
     assert line.startswith(f"{path}: covariance is not positive definite"), line
+
+
+def test_the_file_at_a_sliding_tolerance_is_found_by_its_record_not_its_name(tmp_path):
+    fine = write_calibration(tmp_path / "a.toml", CONSTANTS, sliding_tolerance=1e-9)
+    coarse = write_calibration(tmp_path / "b.toml", CONSTANTS, sliding_tolerance=1e-2)
+    (tmp_path / "other.toml").write_text("[campaign]\nname = 'not a calibration'\n")
+    assert at_sliding_tolerance(tmp_path, 1e-9) == fine
+    assert at_sliding_tolerance(tmp_path, 0.01) == coarse
+    with pytest.raises(ParameterError, match=r"sliding_tolerance = 0.001: 0 calibration files"):
+        at_sliding_tolerance(tmp_path, 1e-3)
+    write_calibration(tmp_path / "c.toml", CONSTANTS, sliding_tolerance=1e-2)
+    with pytest.raises(ParameterError, match=r"2 calibration files .* 0.01 \(b.toml\)"):
+        at_sliding_tolerance(tmp_path, 1e-2)
