@@ -217,7 +217,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     from stickslip.analysis.figures.crosscheck import crosscheck_figure
     from stickslip.campaigns import crosscheck
     from stickslip.core.atomic import write_text_atomic
-    from stickslip.core.calibration_file import read_calibration
+    from stickslip.core.calibration_file import at_sliding_tolerance, read_calibration
     from stickslip.core.runformat import git_commit
 
     folders = _md_folders(args.md)
@@ -227,6 +227,8 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
         problems.append(f"md_sweep = {args.md_sweep!r} holds no sweep.csv")
     raise_problems(problems)
     files = ({"calibrated": args.params} if args.params else {}) | _variant_files(args.variant)
+    for tolerance in args.sliding_tolerance or ():
+        files[f"tol{tolerance:g}"] = str(at_sliding_tolerance(args.calibrations, tolerance))
     calibrations, sources = {}, {}
     for label, path in files.items():
         calibrations[label], sources[label] = read_calibration(path), path
@@ -407,5 +409,19 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         metavar="LABEL=FILE",
         help="further calibration files, each with columns 'pde (LABEL)' and 'reduced (LABEL)' "
         "(--params FILE's are labelled 'calibrated')",
+    )
+    x.add_argument(
+        "--sliding-tolerance",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="TOL",
+        help="also the calibrations of --calibrations fitted at these sliding tolerances (the "
+        "file whose sliding_tolerance is TOL), labelled 'tolTOL'",
+    )
+    x.add_argument(
+        "--calibrations",
+        default=str(Path("data") / "calibration"),
+        help="the folder of calibration files for --sliding-tolerance (default data/calibration)",
     )
     x.set_defaults(func=cmd_crosscheck)

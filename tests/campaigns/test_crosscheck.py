@@ -4,6 +4,7 @@ standard errors, the sliding thresholds, and the table in the report."""
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -202,3 +203,18 @@ def test_a_calibrations_column_is_its_draws_mean_and_spread(tmp_path):
     assert period["mean"] == pytest.approx(np.mean(values))
     assert period["sem"] == pytest.approx(np.std(values, ddof=1)) and period["n"] == 6
     assert {t["column"] for t in joint} == {"pde (paper)", "pde (c)", "reduced (c)"}
+
+
+def test_a_sliding_tolerance_without_its_calibration_is_refused_naming_those_there(
+    tmp_path, capsys
+):
+    folder = _ensemble(tmp_path / "md", 0.03, seeds=(1,))
+    out = tmp_path / "out"
+    command = ["crosscheck", "--md", f"0.03,2.7={folder}", "--out", str(out)]
+    committed = Path(__file__).parents[2] / "data" / "calibration"  # fitted at 1e-9 and 1e-2
+    calibrations = ["--calibrations", str(committed)]
+    assert main([*command, *calibrations, "--sliding-tolerance", "1e-9", "1e-3"]) == 2
+    err = capsys.readouterr().err
+    assert f"sliding_tolerance = 0.001: 0 calibration files in {committed}" in err
+    assert "0.01 (calibration-tol0.01.toml), 1e-09 (calibration.toml)" in err
+    assert not out.exists()
