@@ -12,7 +12,10 @@ reduced model has the same rules written out in :mod:`stickslip.continuum.reduce
   mode too; the following steps return to dt);
 * adaptive steps hold the local error estimate (from the third divided difference of the
   system's chosen observables) to a relative tolerance, with the system's own step limit on
-  top; fixed steps are possible.
+  top; fixed steps are possible. Steps are accepted or rejected, and the next one sized, by
+  :class:`stickslip.continuum.stepping.StepSizeController`, the reduced model's controller
+  too (here with the error's power 3, the BDF2 step's local error O(h^3), and BDF2's growth
+  cap).
 
 A system provides:
 
@@ -40,10 +43,10 @@ import math
 from collections.abc import Callable
 
 from stickslip.continuum.stepping import (
-    SAFETY,
     Stats,
     StepControl,
     StepFailure,
+    StepSizeController,
     land_on_first_switch,
 )
 
@@ -100,9 +103,9 @@ def integrate(
     """
     stats = Stats()
     past = _History(system, t0, y0, mode)
-    h = control.h_restart if control.adaptive else control.dt
+    controller = StepSizeController(control)
+    h = controller.restart()
     t, y = t0, y0
-    rejected_last = False
     quick = 0  # switches in a row after steps of almost no length
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         h = min(h, t_end - t)
@@ -110,18 +113,20 @@ def integrate(
             h = min(h, system.max_step(mode))
         push = forcing(h)
         try:
-            y_new, h_taken, err, new_mode, obs, switch = _step(system, past, h, push, mode, control)
-        except StepFailure:
-            if h < 1e-12 * max(1.0, abs(t)):
-                raise
+            y_new = _solve(system, past, h, push, mode)
+            obs, err = None, None
+            if control.adaptive:
+                obs, ref = system.error_observables(y_new, mode)
+                err = _error(past, h, obs, ref, control.rtol)
+            accepted, h_next = controller.judge(h, err, 3, 2)  # LTE O(h^3); BDF2 next
+            if not accepted:
+                stats.rejected += 1
+                h = h_next
+                continue
+            y_new, h_taken, new_mode, obs, switch = _land(system, past, h, push, mode, y_new, obs)
+        except StepFailure as failure:
+            h = controller.retry(h, t, failure)
             stats.rejected += 1
-            h *= 0.25
-            rejected_last = True
-            continue
-        if err is not None and err > 1.0:
-            stats.rejected += 1
-            h *= max(0.2, SAFETY * err ** (-1.0 / 3.0))
-            rejected_last = True
             continue
         stats.steps += 1
         t += h_taken
@@ -133,17 +138,10 @@ def integrate(
                 raise StepFailure(f"the switches chatter at t = {t:g} (mode {mode})")
             new_mode, y_new = _cross(system, mode, y_new, new_mode)
             past = _History(system, t, y_new, new_mode)
-            h = control.h_restart if control.adaptive else control.dt
+            h = controller.restart()
         else:
             past.push(t, y_new, obs, switch)
-            if control.adaptive:
-                # after a rejection, do not grow at once (avoids reject/accept cycles)
-                cap = 1.0 if rejected_last else 2.0
-                grow = cap if not err else min(cap, SAFETY * err ** (-1.0 / 3.0))
-                h = min(control.h_max, h_taken * max(grow, 0.2))
-            else:
-                h = control.dt
-        rejected_last = False
+            h = h_next
         y, mode = y_new, new_mode
         if progress is not None and stats.steps % 1000 == 0:
             progress(t, t_end)
@@ -171,21 +169,14 @@ def _solve(system, past: _History, h, push, mode):
     return system.solve(h, beta, history, guess, mode, push)
 
 
-def _step(system, past: _History, h, push, mode, control):
-    """One step, landing on a switch if it crosses one.
+def _land(system, past: _History, h, push, mode, y_new, obs):
+    """The accepted step y_new of length h, landed on a switch if it crosses one.
 
-    Returns (y, h taken, error, switches, observables of y, switch values of y): switches
-    is the mode (unchanged) without a switch, else the list of switches crossed at the
-    step's end (the last two are then None: the new mode recomputes them).
+    Returns (y, h taken, switches, observables of y, switch values of y): switches is the
+    mode (unchanged) without a switch, else the list of switches crossed at the step's end
+    (the last two are then None: the new mode recomputes them). ``obs``: y_new's watched
+    observables, or None if not computed yet.
     """
-    y_new = _solve(system, past, h, push, mode)
-    obs = None
-    err = None
-    if control.adaptive:
-        obs, ref = system.error_observables(y_new, mode)
-        err = _error(past, h, obs, ref, control.rtol)
-        if err is not None and err > 1.0:
-            return y_new, h, err, mode, obs, None
     g1 = system.switch_values(y_new, mode)
     landed = land_on_first_switch(
         lambda theta: _solve(system, past, theta * h, None if push is None else theta * push, mode),
@@ -198,9 +189,9 @@ def _step(system, past: _History, h, push, mode, control):
     if landed is None:
         if obs is None:
             obs = system.error_observables(y_new, mode)[0]
-        return y_new, h, err, mode, obs, g1
+        return y_new, h, mode, obs, g1
     best, theta, crossed = landed
-    return best, theta * h, err, crossed, None, None
+    return best, theta * h, crossed, None, None
 
 
 def _error(past: _History, h: float, values, ref, rtol: float) -> float | None:

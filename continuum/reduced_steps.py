@@ -6,8 +6,11 @@ ln xi below the cut-off xi_c (the linear regime) and xi at the front (Eq. 9).
 
 The method follows :mod:`stickslip.continuum.bdf2` (steps that cross a switch are taken again,
 shorter, until they end on it, :func:`stickslip.continuum.stepping.land_on_first_switch`; a step
-whose Newton iteration fails is retried at a quarter of its length; the same acceptance
-and growth rules), with three differences:
+whose Newton iteration fails is retried at a quarter of its length; steps are accepted or
+rejected, and the next one sized, by the same
+:class:`stickslip.continuum.stepping.StepSizeController`, with the error's power the number
+of the predictor's points and the growth cap of the next step's order), with three
+differences:
 
 * the order rises to ``order`` (3 by default; 2 is the PDE's BDF2) as points accumulate
   after a switch, the first step being backward Euler over h and over two halves,
@@ -27,10 +30,10 @@ and growth rules), with three differences:
   differences of times of order t would lose the digits the weights need).
 
 It keeps the state in local floats, and each step's equations reduce to one equation in z
-(see ``newton``): the generic integrator's per-step bookkeeping (tuples, history lists,
-one call per protocol method) costs several times the arithmetic of a three-variable step,
-and this model's point is to be cheap. The PDE keeps the generic loop (its steps are
-numpy work).
+(see :func:`_newton_solver`): the generic integrator's per-step bookkeeping (tuples,
+history lists, one call per protocol method) costs several times the arithmetic of a
+three-variable step, and this model's point is to be cheap. The PDE keeps the generic loop
+(its steps are numpy work).
 
 Watched variables and their reference scales: Delta (0.01 m/kappa), V (V_tr; slip only) and
 z (1). The error of each is |LTE| / (rtol (|value| + scale)).
@@ -47,10 +50,10 @@ from typing import Protocol
 from stickslip.continuum.plate import SLIP, STICK
 from stickslip.continuum.stepping import (
     LANDED,
-    SAFETY,
     Stats,
     StepControl,
     StepFailure,
+    StepSizeController,
     land_on_first_switch,
 )
 from stickslip.core.validation import one_of, raise_problems
@@ -61,10 +64,6 @@ NEWTON_ITERATIONS = 30
 # Newton converges quadratically (the Jacobian is exact): a correction below this fraction
 # of its variable's scale leaves an error of order its square
 NEWTON_TOLERANCE = 1e-7
-# the largest growth of the step from one step to the next, by the next step's BDF order,
-# inside the known stability bounds on step ratios: 1 + sqrt(2) for variable-step BDF2
-# (Grigorieff), 2.553 for BDF3 (Li and Liao, arXiv:2201.00527)
-GROWTH_CAP = {2: 2.0, 3: 1.8}
 
 
 class FrontModel(Protocol):
@@ -97,30 +96,232 @@ def integrate_reduced(
     is recorded in the mode it was taken in; the next step starts in the new one.
     """
     raise_problems([one_of("order", order, (2, 3))])
-    kappa, mu_f, m, V0, V_tr, fluidity, nu, C0, C1, lam_a, lam_b = model.step_constants
+    kappa, mu_f, m, _, V_tr, fluidity, *_ = model.step_constants
     xi_c = model.xi_c
     a_stick = kappa * fluidity / mu_f  # V = a_stick Delta xi in stick (Eq. 6)
     b_slip = mu_f / fluidity  # sigma = -b_slip V / xi in slip (Eq. 4)
-    two_over_m = 2.0 / m
     scale_D = 1e-2 * m / kappa
-    adaptive, rtol, h_max = control.adaptive, control.rtol, control.h_max
-    h_restart = control.h_restart if adaptive else control.dt
+    adaptive, rtol = control.adaptive, control.rtol
+    controller = StepSizeController(control)
     # how close a step must end to a switch: adaptive steps, a tenth of rtol (a switch value
     # off by that moves the switch by a time far below the steps' own error); fixed steps,
     # LANDED (their convergence is measured to small errors)
     landing = 0.1 * rtol if adaptive else LANDED
-    cap_full = GROWTH_CAP[order]
-    newton_tolerance = NEWTON_TOLERANCE
+    newton = _newton_solver(model)
+    exp = math.exp
 
     def history(*point):
         """The history (times, Delta, V, z) holding ``point``, order + 1 points at most."""
         return tuple(deque([value], maxlen=order + 1) for value in point)
 
-    exp = math.exp
-
     phase, regime = mode
 
-    def newton(bh, HD, HV, Hz, D, V, z):
+    # the accepted points since the last switch, newest last, their times counted from
+    # that switch (t_base)
+    t = t_base = t0
+    Delta, V, z, sigma = y0
+    ts, Ds, Vs, zs = history(0.0, Delta, V, z)
+    # the last step's predictor of (Delta, V, z), its error factor and number of points (the
+    # error's power), and the BDF order of the step after it
+    P_D = P_V = P_z = 0.0
+    err_factor, err_points, next_order = 1.0, 2, 2
+
+    def start(h_try: float) -> tuple:
+        """The first step after a switch: backward Euler over h and over two halves,
+        extrapolated (2 y_half - y_full, local error O(h^3), L-stable); the difference of the
+        two is the error estimate."""
+        nonlocal P_D, P_V, P_z, err_factor, err_points, next_order
+        D, V, z = Ds[0], Vs[0], zs[0]
+        full = newton(h_try, D, V, z, D, V, z, phase, regime)
+        half = newton(0.5 * h_try, D, V, z, D, V, z, phase, regime)
+        half = newton(0.5 * h_try, half[0], half[1], half[2], *half[:3], phase, regime)
+        P_D, P_V, P_z = full[:3]
+        err_factor, err_points, next_order = 1.0, 2, 2
+        return consistent(2.0 * half[0] - full[0], 2.0 * half[1] - full[1], 2.0 * half[2] - full[2])
+
+    def consistent(D, V, z) -> tuple:
+        """(Delta, V, z, sigma, xi) with V (stick, Eq. 6), sigma (Eqs. 4, 5) from the state."""
+        if regime == FRONT:
+            if z <= 0.0:
+                raise StepFailure("the front left its domain (xi <= 0)")
+            xi = z
+        else:
+            xi = exp(z)
+        if phase == STICK:
+            return D, a_stick * xi * D, z, -kappa * D, xi
+        return D, V, z, -b_slip * V / xi, xi
+
+    def solve(h_try: float) -> tuple:
+        """A step of length h_try from the history; keeps the predictor for the error."""
+        nonlocal P_D, P_V, P_z, err_factor, err_points, next_order
+        n = len(ts)
+        if n == 1:
+            return start(h_try)
+        T = ts[-1] + h_try
+        if n == 4:  # the common step of order 3, written out (as the general branch below)
+            t0, t1, t2, t3 = ts
+            d0, d1, d2 = T - t0, T - t1, T - t2
+            t01, t02, t03, t12, t13, t23 = t0 - t1, t0 - t2, t0 - t3, t1 - t2, t1 - t3, t2 - t3
+            bh = 1.0 / (1.0 / d1 + 1.0 / d2 + 1.0 / h_try)
+            c1 = d2 * h_try / (d1 * t12 * t13) * bh
+            c2 = -d1 * h_try / (d2 * t12 * t23) * bh
+            c3 = d1 * d2 / (h_try * t13 * t23) * bh
+            w0 = d1 * d2 * h_try / (t01 * t02 * t03)
+            w1 = -d0 * d2 * h_try / (t01 * t12 * t13)
+            w2 = d0 * d1 * h_try / (t02 * t12 * t23)
+            w3 = -d0 * d1 * d2 / (t03 * t13 * t23)
+            D0, D1, D2, D3 = Ds
+            V0_, V1, V2, V3 = Vs
+            z0, z1, z2, z3 = zs
+            PD = w0 * D0 + w1 * D1 + w2 * D2 + w3 * D3
+            PV = w0 * V0_ + w1 * V1 + w2 * V2 + w3 * V3
+            Pz = w0 * z0 + w1 * z1 + w2 * z2 + w3 * z3
+            P_D, P_V, P_z = PD, PV, Pz
+            err_factor, err_points, next_order = bh / d0, 4, 3
+            return newton(
+                bh,
+                c1 * D1 + c2 * D2 + c3 * D3,
+                c1 * V1 + c2 * V2 + c3 * V3,
+                c1 * z1 + c2 * z2 + c3 * z3,
+                PD,
+                PV,
+                Pz,
+                phase,
+                regime,
+            )
+        k = n if n < order else order  # BDF order of this step
+        q = n if n < k + 1 else k + 1  # the predictor's points
+        times, Dh, Vh, zh = list(ts), list(Ds), list(Vs), list(zs)
+        bh, cs = _bdf_weights(times[n - k :], T)
+        ws = _extrapolation_weights(times[n - q :], T)
+        HD = sum(map(mul, cs, Dh[n - k :]))
+        HV = sum(map(mul, cs, Vh[n - k :]))
+        Hz = sum(map(mul, cs, zh[n - k :]))
+        PD = sum(map(mul, ws, Dh[n - q :]))
+        PV = sum(map(mul, ws, Vh[n - q :]))
+        Pz = sum(map(mul, ws, zh[n - q :]))
+        P_D, P_V, P_z = PD, PV, Pz
+        err_factor, err_points = bh / (T - times[n - q]), q
+        next_order = n + 1 if n < order else order
+        return newton(bh, HD, HV, Hz, PD, PV, Pz, phase, regime)
+
+    def stick_slip(D: float, V: float, xi: float) -> float:
+        """The stick/slip switch value of :mod:`stickslip.continuum.plate` in the current
+        phase: |V| - V_tr in stick, max(|V|, |V_held|) - V_tr in slip, with the velocity the
+        layer would hold the plate at, V_held = a_stick xi Delta (Eq. 6)."""
+        if phase == STICK:
+            return abs(V) - V_tr
+        return max(abs(V), abs(a_stick * xi * D)) - V_tr
+
+    def switches_of(y: tuple) -> tuple[float, float]:
+        return (stick_slip(y[0], y[1], y[4]), y[4] - xi_c)
+
+    xi = model.depth(z, regime)
+    rows = [(t, Delta, V, sigma, phase, xi)]
+    stats = Stats()
+    g_V, g_xi = stick_slip(Delta, V, xi), xi - xi_c
+    h = controller.restart()
+    judge = controller.judge
+    quick = 0  # switches in a row after steps of almost no length
+    t_stop = t_end - 1e-12 * max(1.0, abs(t_end))
+    while t < t_stop:
+        if h > t_end - t:
+            h = t_end - t
+        try:  # a Newton failure, in the step or in landing it, retries it shorter
+            D_new, V_new, z_new, sigma_new, xi_new = solve(h)
+            err = None
+            if adaptive:  # the module's LTE over the tolerance, the largest of the watched
+                f = err_factor / rtol
+                err = abs(f * (D_new - P_D)) / (abs(D_new) + scale_D)
+                e = abs(f * (z_new - P_z)) / (abs(z_new) + 1.0)
+                if not e <= err:  # also catches nan
+                    err = e
+                if phase == SLIP:
+                    e = abs(f * (V_new - P_V)) / (abs(V_new) + V_tr)
+                    if not e <= err:
+                        err = e
+                if not math.isfinite(err):
+                    err = math.inf
+            accepted, h_next = judge(h, err, err_points, next_order)
+            if not accepted:
+                stats.rejected += 1
+                h = h_next
+                continue
+            g_V_new = stick_slip(D_new, V_new, xi_new)
+            g_xi_new = xi_new - xi_c
+            crossed = None
+            h_taken = h
+            if (
+                (g_V_new > 0.0) != (g_V > 0.0)
+                or (g_xi_new > 0.0) != (g_xi > 0.0)
+                or not (g_V_new and g_xi_new)
+            ):
+                landed = land_on_first_switch(
+                    lambda theta, h=h: solve(theta * h),
+                    switches_of,
+                    (g_V, g_xi),
+                    (D_new, V_new, z_new, sigma_new, xi_new),
+                    (g_V_new, g_xi_new),
+                    h,
+                    landing,
+                )
+                if landed is not None:
+                    (D_new, V_new, z_new, sigma_new, xi_new), theta, crossed = landed
+                    h_taken = theta * h
+        except StepFailure as failure:
+            h = controller.retry(h, t, failure)
+            stats.rejected += 1
+            continue
+        stats.steps += 1
+        tau = ts[-1] + h_taken
+        t = t_base + tau
+        rows.append((t, D_new, V_new, sigma_new, phase, xi_new))
+        Delta, V, z, sigma, xi = D_new, V_new, z_new, sigma_new, xi_new
+        if crossed is not None:
+            stats.switches += 1
+            quick = quick + 1 if h_taken < 1e-9 * max(1.0, abs(t)) else 0
+            if quick > 100:
+                raise StepFailure(f"the switches chatter at t = {t:g} (mode {(phase, regime)})")
+            phase, regime, z = _cross(phase, regime, z, crossed)
+            t_base = t
+            ts, Ds, Vs, zs = history(0.0, Delta, V, z)
+            g_V, g_xi = stick_slip(Delta, V, xi), xi - xi_c
+            h = controller.restart()
+        else:
+            ts.append(tau)  # the deques drop their oldest point when full
+            Ds.append(Delta)
+            Vs.append(V)
+            zs.append(z)
+            g_V, g_xi = g_V_new, g_xi_new
+            h = h_next
+        if progress is not None and stats.steps % 1000 == 0:
+            progress(t, t_end)
+    return t, (Delta, V, z, sigma), (phase, regime), stats, rows
+
+
+def _cross(phase: int, regime: int, z: float, crossed: list[int]) -> tuple[int, int, float]:
+    """(phase, regime, z) after the switches ``crossed``, in order (0: stick <-> slip; 1:
+    the cut-off xi_c, z = ln xi <-> xi)."""
+    for k in crossed:
+        if k == 0:
+            phase = SLIP if phase == STICK else STICK
+        else:
+            z = math.exp(z) if regime == LINEAR else math.log(z)
+            regime = FRONT if regime == LINEAR else LINEAR
+    return phase, regime, z
+
+
+def _newton_solver(model: FrontModel) -> Callable[..., tuple]:
+    """The Newton solve of one step of ``model`` in the mode (phase, regime),
+    ``newton(bh, H_Delta, H_V, H_z, Delta, V, z, phase, regime)``, its constants bound."""
+    kappa, mu_f, m, V0, V_tr, fluidity, nu, C0, C1, lam_a, lam_b = model.step_constants
+    a_stick = kappa * fluidity / mu_f  # V = a_stick Delta xi in stick (Eq. 6)
+    b_slip = mu_f / fluidity  # sigma = -b_slip V / xi in slip (Eq. 4)
+    two_over_m = 2.0 / m
+    newton_tolerance = NEWTON_TOLERANCE
+    exp = math.exp
+
+    def newton(bh, HD, HV, Hz, D, V, z, phase, regime):
         """Solve y - H = bh F(y) from the guess (D, V, z); returns (D, V, z, sigma, xi).
 
         Delta and V enter the step's equations linearly once z (hence xi) is given: in stick
@@ -192,209 +393,7 @@ def integrate_reduced(
                 )
         raise StepFailure(f"Newton did not converge (bh={bh:g}, mode {(phase, regime)})")
 
-    # the accepted points since the last switch, newest last, their times counted from
-    # that switch (t_base)
-    t = t_base = t0
-    Delta, V, z, sigma = y0
-    ts, Ds, Vs, zs = history(0.0, Delta, V, z)
-    # the last step's predictor of (Delta, V, z), its error factor and number of points
-    P_D = P_V = P_z = 0.0
-    err_factor, err_points = 1.0, 2
-
-    def start(h_try: float) -> tuple:
-        """The first step after a switch: backward Euler over h and over two halves,
-        extrapolated (2 y_half - y_full, local error O(h^3), L-stable); the difference of the
-        two is the error estimate."""
-        nonlocal P_D, P_V, P_z, err_factor, err_points
-        D, V, z = Ds[0], Vs[0], zs[0]
-        full = newton(h_try, D, V, z, D, V, z)
-        half = newton(0.5 * h_try, D, V, z, D, V, z)
-        half = newton(0.5 * h_try, half[0], half[1], half[2], *half[:3])
-        P_D, P_V, P_z = full[:3]
-        err_factor, err_points = 1.0, 2
-        return consistent(2.0 * half[0] - full[0], 2.0 * half[1] - full[1], 2.0 * half[2] - full[2])
-
-    def consistent(D, V, z) -> tuple:
-        """(Delta, V, z, sigma, xi) with V (stick, Eq. 6), sigma (Eqs. 4, 5) from the state."""
-        if regime == FRONT:
-            if z <= 0.0:
-                raise StepFailure("the front left its domain (xi <= 0)")
-            xi = z
-        else:
-            xi = exp(z)
-        if phase == STICK:
-            return D, a_stick * xi * D, z, -kappa * D, xi
-        return D, V, z, -b_slip * V / xi, xi
-
-    def solve(h_try: float) -> tuple:
-        """A step of length h_try from the history; keeps the predictor for the error."""
-        nonlocal P_D, P_V, P_z, err_factor, err_points
-        n = len(ts)
-        if n == 1:
-            return start(h_try)
-        T = ts[-1] + h_try
-        if n == 4:  # the common step of order 3, written out (as the general branch below)
-            t0, t1, t2, t3 = ts
-            d0, d1, d2 = T - t0, T - t1, T - t2
-            t01, t02, t03, t12, t13, t23 = t0 - t1, t0 - t2, t0 - t3, t1 - t2, t1 - t3, t2 - t3
-            bh = 1.0 / (1.0 / d1 + 1.0 / d2 + 1.0 / h_try)
-            c1 = d2 * h_try / (d1 * t12 * t13) * bh
-            c2 = -d1 * h_try / (d2 * t12 * t23) * bh
-            c3 = d1 * d2 / (h_try * t13 * t23) * bh
-            w0 = d1 * d2 * h_try / (t01 * t02 * t03)
-            w1 = -d0 * d2 * h_try / (t01 * t12 * t13)
-            w2 = d0 * d1 * h_try / (t02 * t12 * t23)
-            w3 = -d0 * d1 * d2 / (t03 * t13 * t23)
-            D0, D1, D2, D3 = Ds
-            V0_, V1, V2, V3 = Vs
-            z0, z1, z2, z3 = zs
-            PD = w0 * D0 + w1 * D1 + w2 * D2 + w3 * D3
-            PV = w0 * V0_ + w1 * V1 + w2 * V2 + w3 * V3
-            Pz = w0 * z0 + w1 * z1 + w2 * z2 + w3 * z3
-            P_D, P_V, P_z = PD, PV, Pz
-            err_factor, err_points = bh / d0, 4
-            return newton(
-                bh,
-                c1 * D1 + c2 * D2 + c3 * D3,
-                c1 * V1 + c2 * V2 + c3 * V3,
-                c1 * z1 + c2 * z2 + c3 * z3,
-                PD,
-                PV,
-                Pz,
-            )
-        k = n if n < order else order  # BDF order of this step
-        q = n if n < k + 1 else k + 1  # the predictor's points
-        times, Dh, Vh, zh = list(ts), list(Ds), list(Vs), list(zs)
-        bh, cs = _bdf_weights(times[n - k :], T)
-        ws = _extrapolation_weights(times[n - q :], T)
-        HD = sum(map(mul, cs, Dh[n - k :]))
-        HV = sum(map(mul, cs, Vh[n - k :]))
-        Hz = sum(map(mul, cs, zh[n - k :]))
-        PD = sum(map(mul, ws, Dh[n - q :]))
-        PV = sum(map(mul, ws, Vh[n - q :]))
-        Pz = sum(map(mul, ws, zh[n - q :]))
-        P_D, P_V, P_z = PD, PV, Pz
-        err_factor, err_points = bh / (T - times[n - q]), q
-        return newton(bh, HD, HV, Hz, PD, PV, Pz)
-
-    def stick_slip(D: float, V: float, xi: float) -> float:
-        """The stick/slip switch value of :mod:`stickslip.continuum.plate` in the current
-        phase: |V| - V_tr in stick, max(|V|, |V_held|) - V_tr in slip, with the velocity the
-        layer would hold the plate at, V_held = a_stick xi Delta (Eq. 6)."""
-        if phase == STICK:
-            return abs(V) - V_tr
-        return max(abs(V), abs(a_stick * xi * D)) - V_tr
-
-    def switches_of(y: tuple) -> tuple[float, float]:
-        return (stick_slip(y[0], y[1], y[4]), y[4] - xi_c)
-
-    xi = model.depth(z, regime)
-    rows = [(t, Delta, V, sigma, phase, xi)]
-    steps = rejected = switches = 0
-    g_V, g_xi = stick_slip(Delta, V, xi), xi - xi_c
-    h = h_restart
-    rejected_last = False
-    quick = 0  # switches in a row after steps of almost no length
-    t_stop = t_end - 1e-12 * max(1.0, abs(t_end))
-    while t < t_stop:
-        if h > t_end - t:
-            h = t_end - t
-        try:  # a Newton failure, in the step or in landing it, retries it shorter
-            D_new, V_new, z_new, sigma_new, xi_new = solve(h)
-            err = 0.0
-            exponent = -0.5
-            if adaptive:
-                f = err_factor / rtol
-                err = abs(f * (D_new - P_D)) / (abs(D_new) + scale_D)
-                e = abs(f * (z_new - P_z)) / (abs(z_new) + 1.0)
-                if not e <= err:  # also catches nan
-                    err = e
-                if phase == SLIP:
-                    e = abs(f * (V_new - P_V)) / (abs(V_new) + V_tr)
-                    if not e <= err:
-                        err = e
-                if not math.isfinite(err):
-                    err = math.inf
-                exponent = -1.0 / err_points
-                if err > 1.0:
-                    rejected += 1
-                    h *= max(0.2, SAFETY * err**exponent)
-                    rejected_last = True
-                    continue
-            g_V_new = stick_slip(D_new, V_new, xi_new)
-            g_xi_new = xi_new - xi_c
-            crossed = None
-            h_taken = h
-            if (
-                (g_V_new > 0.0) != (g_V > 0.0)
-                or (g_xi_new > 0.0) != (g_xi > 0.0)
-                or not (g_V_new and g_xi_new)
-            ):
-                landed = land_on_first_switch(
-                    lambda theta, h=h: solve(theta * h),
-                    switches_of,
-                    (g_V, g_xi),
-                    (D_new, V_new, z_new, sigma_new, xi_new),
-                    (g_V_new, g_xi_new),
-                    h,
-                    landing,
-                )
-                if landed is not None:
-                    (D_new, V_new, z_new, sigma_new, xi_new), theta, crossed = landed
-                    h_taken = theta * h
-        except StepFailure:
-            if h < 1e-12 * max(1.0, abs(t)):
-                raise
-            rejected += 1
-            h *= 0.25
-            rejected_last = True
-            continue
-        steps += 1
-        tau = ts[-1] + h_taken
-        t = t_base + tau
-        rows.append((t, D_new, V_new, sigma_new, phase, xi_new))
-        Delta, V, z, sigma, xi = D_new, V_new, z_new, sigma_new, xi_new
-        if crossed is not None:
-            switches += 1
-            quick = quick + 1 if h_taken < 1e-9 * max(1.0, abs(t)) else 0
-            if quick > 100:
-                raise StepFailure(f"the switches chatter at t = {t:g} (mode {(phase, regime)})")
-            for k in crossed:
-                if k == 0:
-                    phase = SLIP if phase == STICK else STICK
-                else:
-                    z = exp(z) if regime == LINEAR else math.log(z)
-                    regime = FRONT if regime == LINEAR else LINEAR
-            t_base = t
-            ts, Ds, Vs, zs = history(0.0, Delta, V, z)
-            g_V, g_xi = stick_slip(Delta, V, xi), xi - xi_c
-            h = h_restart
-        else:
-            ts.append(tau)  # the deques drop their oldest point when full
-            Ds.append(Delta)
-            Vs.append(V)
-            zs.append(z)
-            g_V, g_xi = g_V_new, g_xi_new
-            if adaptive:
-                if rejected_last:
-                    cap = 1.0
-                else:
-                    cap = cap_full if len(ts) > order else GROWTH_CAP[len(ts)]
-                grow = SAFETY * err**exponent if err else cap
-                if grow > cap:
-                    grow = cap
-                elif grow < 0.2:
-                    grow = 0.2
-                h = h_taken * grow
-                if h > h_max:
-                    h = h_max
-            else:
-                h = h_restart
-        rejected_last = False
-        if progress is not None and steps % 1000 == 0:
-            progress(t, t_end)
-    stats = Stats(steps=steps, rejected=rejected, switches=switches)
-    return t, (Delta, V, z, sigma), (phase, regime), stats, rows
+    return newton
 
 
 def _bdf_weights(nodes: list, T: float) -> tuple[float, tuple]:

@@ -1,10 +1,14 @@
 """Step control, step counts, and landing a time step on a switch.
 
-The integrator (:mod:`stickslip.continuum.bdf2`, which steps both continuum models) takes a step,
-compares the system's switch values (stick <-> slip, or a change of the model's regime) at
-its start and end, and if one changed sign takes the step again, shorter, until it ends on
-the switch. Ending exactly there keeps the order of accuracy across the switch and gives the
-switch's time to the series (slip onsets and re-sticks are exact).
+The integrators (:mod:`stickslip.continuum.bdf2`, which steps the PDE, and
+:mod:`stickslip.continuum.reduced_steps`, the reduced model's) share the rules here: the
+step-size controller (:class:`StepSizeController`: accept or reject a step from its error
+norm, the next step's length, the retry after a failed step), and the landing on a switch.
+An integrator takes a step, compares the system's switch values (stick <-> slip, or a change
+of the model's regime) at its start and end, and if one changed sign takes the step again,
+shorter, until it ends on the switch. Ending exactly there keeps the order of accuracy
+across the switch and gives the switch's time to the series (slip onsets and re-sticks are
+exact).
 """
 
 from __future__ import annotations
@@ -65,6 +69,77 @@ class StepControl:
 
 
 SAFETY = 0.8  # adaptive steps aim at this fraction of the tolerance
+SHRINK_LIMIT = 0.2  # the most a step shrinks (after a rejection) or falls to the next one
+RETRY = 0.25  # a step that failed (StepFailure) is retried at this fraction of its length
+SMALLEST_STEP = 1e-12  # relative to max(1, |t|): a failure below it is not retried
+# the largest growth of the step from one step to the next, by the next step's BDF order,
+# inside the known stability bounds on step ratios: 1 + sqrt(2) for variable-step BDF2
+# (Grigorieff), 2.553 for BDF3 (Li and Liao, arXiv:2201.00527)
+GROWTH_CAP = {2: 2.0, 3: 1.8}
+
+
+class StepSizeController:
+    r"""The step size of both integrators: accept or reject a step, the next step's length.
+
+    A step of length h has the error norm ``err`` (its local error estimate over the
+    tolerance: 1 is the tolerance; None without an estimate) scaling as h^p, p = ``power``.
+    Its factor is  f = SAFETY err^(-1/p).
+
+    * err > 1: the step is rejected and retried at  h max(SHRINK_LIMIT, f);
+    * otherwise it is accepted, and the next step is
+
+      .. math::
+
+          h_\mathrm{next} = \min(h_\max,\ h \max(\mathrm{SHRINK\_LIMIT}, \min(G, f))),
+
+      G = GROWTH_CAP of the next step's BDF order (G itself when err is 0 or None), or
+      G = 1 right after a rejection or a failure (no reject/accept cycles);
+    * a step that failed (:class:`StepFailure`) is retried at RETRY h, unless
+      h < SMALLEST_STEP max(1, |t|), where the failure is raised.
+
+    Fixed steps (``control.dt``) accept every step and return to dt after a retry.
+    """
+
+    def __init__(self, control: StepControl):
+        self.adaptive, self.h_max = control.adaptive, control.h_max
+        self.first = control.h_restart if control.adaptive else control.dt
+        self.after_rejection = False
+
+    def restart(self) -> float:
+        """The first step, at the start and after each switch: h_restart, or dt."""
+        return self.first
+
+    def judge(self, h: float, err: float | None, power: int, order: int) -> tuple[bool, float]:
+        """(accepted, the next step: the retry if rejected) for a step h of error norm err.
+
+        ``power``: p of err ~ h^p; ``order``: the BDF order of the step after it (its
+        growth cap).
+        """
+        if not self.adaptive:
+            self.after_rejection = False
+            return True, self.first
+        # (comparisons, not min/max: this runs once per step of the reduced model)
+        if err is not None and not err <= 1.0:  # also catches nan
+            self.after_rejection = True
+            shrink = SAFETY * err ** (-1.0 / power)
+            return False, h * (shrink if shrink > SHRINK_LIMIT else SHRINK_LIMIT)
+        cap = 1.0 if self.after_rejection else GROWTH_CAP[order]
+        self.after_rejection = False
+        grow = SAFETY * err ** (-1.0 / power) if err else cap
+        if grow > cap:
+            grow = cap
+        elif grow < SHRINK_LIMIT:
+            grow = SHRINK_LIMIT
+        h_next = h * grow
+        return True, h_next if h_next < self.h_max else self.h_max
+
+    def retry(self, h: float, t: float, failure: StepFailure) -> float:
+        """The step after a step h from time t failed with ``failure`` (raised if h is
+        below the smallest step)."""
+        if h < SMALLEST_STEP * max(1.0, abs(t)):
+            raise failure
+        self.after_rejection = True
+        return RETRY * h
 
 
 @dataclass
