@@ -47,7 +47,7 @@ EVENT_STATISTIC = {  # the scene's question: the per-event statistic whose mean 
     "dilation": "dilation",
     "drop_size_distribution": "deflection_drop",
 }
-KNOB_SERIES = ("dt_factor", "kn")
+KNOB_SERIES = ("dt_factor", "kn", "depth")
 
 
 def observed_spread(runs: list, statistic: str) -> tuple[float, float]:
@@ -158,9 +158,10 @@ def cheapest_equivalent(
 def choose_knobs(
     rows: list[dict], question: str, tolerance: float | None = None
 ) -> tuple[dict, str]:
-    """The cheapest ``dt_factor`` and ``kn`` that the equivalence rule admits for the
-    statistic asked for at ``tolerance`` (default :data:`DEFAULT_TOLERANCES`'s); returns them
-    and the reason, which names the cheaper settings the table could not decide on."""
+    """The cheapest ``dt_factor``, ``kn`` and ``depth`` (grains per d_p of length) that the
+    equivalence rule admits for the statistic asked for at ``tolerance`` (default
+    :data:`DEFAULT_TOLERANCES`'s); returns them and the reason, which names the study row that
+    admits each and the cheaper settings the table could not decide on."""
     name = question if question != "drop_size_distribution" else "deflection_drop"
     if not any(r["observable"] == name for r in rows):
         raise ParameterError([f"question = {question!r}: the MD trade table has no rows for it"])
@@ -173,7 +174,9 @@ def choose_knobs(
         chosen[knob] = best["value"]
         text = (
             f"{knob} = {best['value']:g}: the cheapest in the MD table equal to {knob} = "
-            f"{best['finest']:g} within +-{tolerances[name]:g} ({best['cost_ratio']:.2f}x its cost)"
+            f"{best['finest']:g} within +-{tolerances[name]:g} ({best['cost_ratio']:.2f}x its "
+            f"cost; the row {knob} {best['value']:g} of the trade study, "
+            f"{best['equivalence'][name].text()})"
         )
         for value, entry in sorted(best["undecided"].items()):
             text += f"; {knob} = {value:g} {entry['equivalence'][name].text()}"

@@ -61,6 +61,7 @@ from stickslip.core.keys import content_key
 from stickslip.core.resources import scene_file, shipped_crosscheck, shipped_table
 from stickslip.core.tradetable import parse_settings, read_table
 from stickslip.core.validation import ParameterError, in_range, one_of, positive, raise_problems
+from stickslip.orchestrate.parameters import MDParameters
 
 JOINT_PASS = 0.05
 """A calibrated continuum stands in for the MD only where its joint test has p at least this."""
@@ -358,6 +359,9 @@ def _md_choice(scene: Scene, why_not_continuum: str = "") -> Choice:
         knobs, why = choose_knobs(rows, scene.question, scene.tolerance)
     except ParameterError:
         knobs, why = {}, f"the MD trade table does not measure {scene.question}: default knobs"
+    if "depth" in knobs:  # grains per d_p of length: the scene's length holds the layer
+        length = float(scene.md.get("Lx", MDParameters.__dataclass_fields__["Lx"].default))
+        knobs["grains"] = int(round(knobs.pop("depth") * length))
     fixed = sorted(set(knobs) & set(scene.md))
     if fixed:
         why += f"; the scene sets {', '.join(fixed)} itself"

@@ -92,3 +92,14 @@ def test_a_scenes_tolerance_picks_the_knobs_and_the_reason_names_the_undecided()
     loose, _ = choose_knobs(ROWS, "period", 0.5)  # 25 decided at a loose tolerance
     assert loose["dt_factor"] == 25.0
     assert np.isfinite(cheapest_equivalent(ROWS, "dt_factor", ["period"], TOL)["cost_ratio"])
+
+
+def test_the_layers_depth_is_chosen_by_the_same_rule_and_the_reason_names_its_row():
+    depth = [
+        row("depth", 30.0, "period", 20.0, 0.3, 1.0),  # the paper's depth, the finest
+        row("depth", 20.0, "period", 20.1, 0.3, 0.68),  # admitted at 10 %
+        row("depth", 15.0, "period", 26.0, 0.3, 0.5),  # refused: +30 %
+    ]
+    knobs, why = choose_knobs(ROWS + depth, "period", 0.1)
+    assert knobs == {"dt_factor": 35.0, "kn": 2e5, "depth": 20.0}
+    assert "the row depth 20 of the trade study, admitted" in why
