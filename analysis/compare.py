@@ -13,37 +13,32 @@ from __future__ import annotations
 
 import math
 
+from stickslip.analysis.observables import OBSERVABLES, Observable, get
 from stickslip.analysis.slips import slip_statistics
 from stickslip.core.runformat import Run
 
-STATISTICS = (
-    "regime",
-    "n_slips",
-    "period_mean",
-    "slip_duration_mean",
-    "onset_stress_ratio_mean",
-    "deflection_max_mean",
-    "deflection_min_mean",
-    "deflection_drop_mean",
-    "stress_drop_ratio_mean",
-    "v_max_mean",
-    "v_mean",
-    "stress_ratio_mean",
-    "dilation_mean",
-    "precursor_lead_mean",
-)
+RUN = ("regime", "n_slips")
+"""The run's regime and slip count, shown before the observables."""
+
+
+def statistics() -> list[tuple[str, Observable | None]]:
+    """The table's rows: the run's :data:`RUN` entries (no observable), then every mean of
+    the observable registry in its order (:data:`~stickslip.analysis.observables.OBSERVABLES`;
+    a distribution has no row), each as (its key in ``slip_statistics``, its observable)."""
+    means = [(o.mean_key, o) for o in OBSERVABLES.values() if not o.distribution]
+    return [(name, None) for name in RUN] + means
 
 
 def paper_values(run: Run) -> dict[str, str]:
     """What the paper states for a run with these parameters (as text, with its context)."""
     p = run.parameters
-    out = {"onset_stress_ratio_mean": "0.32 (continuum; experiment 0.65)"}
+    out = {get("onset_stress_ratio").mean_key: "0.32 (continuum; experiment 0.65)"}
     paper_plate = math.isclose(p.get("m", 0), 20) and math.isclose(p.get("kappa", 0), 2.7)
     if paper_plate and math.isclose(p.get("V0", 0), 0.01):
-        out["slip_duration_mean"] = "~8 (continuum, V0 = 0.01)"
+        out[get("slip_duration").mean_key] = "~8 (continuum, V0 = 0.01)"
     if "m" in p and "kappa" in p:
         bound = p["m"] * p.get("delta_star", 0.25) / p["kappa"]
-        out["deflection_min_mean"] = f"< m delta*/kappa = {bound:.3g} (MD)"
+        out[get("deflection_after_slip").mean_key] = f"< m delta*/kappa = {bound:.3g} (MD)"
     return out
 
 
@@ -55,14 +50,15 @@ def compare_runs(runs: list[Run], **options) -> list[dict]:
     stats = [slip_statistics(run, **options) for run in runs]
     paper = paper_values(runs[0])
     rows = []
-    for name in STATISTICS:
+    for name, observable in statistics():
         values = [s[name] for s in stats]
-        event = name.removesuffix("_mean")
-        per_event = event in stats[0]["convergence"]["statistics"]
-        sems = [s[f"{event}_sem"] for s in stats] if per_event else None
-        counts = [s[f"{event}_n"] for s in stats] if per_event else None
+        per_event = observable is not None and observable.per_event
+        sems = [s[observable.sem_key] for s in stats] if per_event else None
+        counts = [s[observable.n_key] for s in stats] if per_event else None
         verdicts = (
-            [s["convergence"]["statistics"][event]["verdict"] for s in stats] if per_event else None
+            [s["convergence"]["statistics"][observable.key]["verdict"] for s in stats]
+            if per_event
+            else None
         )
         ref = values[0]
         diffs = []

@@ -31,6 +31,7 @@ import numpy as np
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.analysis.equivalence import ADMITTED, UNDECIDED, Equivalence
 from stickslip.analysis.equivalence import equivalence as test_equivalence
+from stickslip.analysis.observables import default_tolerances, get, measured_by
 from stickslip.analysis.slips import event_values
 from stickslip.campaigns.ensemble import EnsembleSpec, completed_segments, run_ensemble
 from stickslip.campaigns.stopping import StoppingRule, coverage
@@ -38,15 +39,6 @@ from stickslip.core.validation import ParameterError
 from stickslip.orchestrate.parameters import MDParameters
 
 MAX_ROUNDS = 50
-EVENT_STATISTIC = {  # the scene's question: the per-event statistic whose mean answers it
-    "period": "period",
-    "slip_duration": "slip_duration",
-    "onset_stress_ratio": "onset_stress_ratio",
-    "deflection_drop": "deflection_drop",
-    "V_m": "v_max",
-    "dilation": "dilation",
-    "drop_size_distribution": "deflection_drop",
-}
 KNOB_SERIES = ("dt_factor", "kn", "depth")
 
 
@@ -100,21 +92,10 @@ def knob_differences(rows: list[dict], knob: str, observables: list[str]) -> dic
     return _against_finest(rows, knob, observables, z)
 
 
-DEFAULT_TOLERANCES = {
-    "period": 0.10,
-    "onset_stress_ratio": 0.02,
-    "slip_duration": 0.07,
-    "deflection_drop": 0.20,
-    "deflection_after_slip": 0.04,
-    "V_m": 0.14,
-    "sliding_stress_ratio": 0.03,
-}
+DEFAULT_TOLERANCES = default_tolerances()
 """The relative tolerance at which a knob setting must equal the finest for each statistic,
-unless a scene asks its own: the relative standard errors of the committed MD statistics at
-the paper's point (V0 = 0.01, kappa = 2.7, 27 slips: data/md_statistics), what the
-cross-check resolves there. A knob that moves a statistic by less moves no verdict of the
-cross-check by more than about one standard error; sliding stress: the gate's line (0.02 in
-sigma/m at sigma/m ~ 0.33, 0.06 relative) halved."""
+unless a scene asks its own: the registry's, with its reasons
+(:attr:`stickslip.analysis.observables.Observable.tolerance`)."""
 
 
 def knob_equivalence(
@@ -162,7 +143,7 @@ def choose_knobs(
     equivalence rule admits for the statistic asked for at ``tolerance`` (default
     :data:`DEFAULT_TOLERANCES`'s); returns them and the reason, which names the study row that
     admits each and the cheaper settings the table could not decide on."""
-    name = question if question != "drop_size_distribution" else "deflection_drop"
+    name = measured_by(question)
     if not any(r["observable"] == name for r in rows):
         raise ParameterError([f"question = {question!r}: the MD trade table has no rows for it"])
     tolerances = {name: DEFAULT_TOLERANCES.get(name, 0.1) if tolerance is None else tolerance}
@@ -207,7 +188,7 @@ def answer(
     of events and the coverage), ``folder`` where the members' segments go (an answer asked
     again there reuses them), ``cache`` the packing cache.
     """
-    statistic = EVENT_STATISTIC[question]
+    statistic = get(question).key  # the per-event value whose mean answers it
     rule = StoppingRule(tolerance)
     spec = EnsembleSpec(settings, tuple(seeds), t_segment, cache=cache)
     planned = max(rule.min_events, math.ceil((relative_std / tolerance) ** 2))

@@ -66,9 +66,10 @@ import numpy as np
 from stickslip.analysis.agreement import window_statistics
 from stickslip.analysis.ensemble import pooled_statistics
 from stickslip.analysis.equivalence import slips_to_decide
+from stickslip.analysis.observables import STICK_SLIP, get, traded
 from stickslip.analysis.slips import slip_statistics
 from stickslip.campaigns.md_answers import DEFAULT_TOLERANCES, knob_differences
-from stickslip.campaigns.tradeoff import SLIDING_OBSERVABLE, STICK_SLIP_OBSERVABLES, Resolution
+from stickslip.campaigns.tradeoff import SLIDING_OBSERVABLE, Resolution
 from stickslip.core.runformat import Run, read_run
 from stickslip.core.tradetable import COLUMNS, settings_text
 from stickslip.core.validation import ParameterError
@@ -276,7 +277,7 @@ def sliding_answer(run: Run) -> tuple[float, float, str]:
     m = float(run.parameters["m"])
     t_half = 0.5 * (run.series.t[0] + run.series.t[-1])
     sem = window_statistics(run, "sigma", t_half, blocks=2).mean.sem / m
-    return float(stats["stress_ratio_mean"]), float(sem), stats["regime"]
+    return float(stats[get(SLIDING_OBSERVABLE).mean_key]), float(sem), stats["regime"]
 
 
 def table_row(scene: str, res: Resolution, observable: str, answer: dict, reference) -> dict:
@@ -341,8 +342,8 @@ def convergence_with_slips(statistics: dict) -> dict:
     independent slips), and the slips a relative sem of 5 % would need at the final
     standard deviation, (std/(0.05 |mean|))^2."""
     out = {}
-    for name, key in STICK_SLIP_OBSERVABLES.items():
-        record = statistics["convergence"]["statistics"][key.removesuffix("_mean")]
+    for name, observable in traded(STICK_SLIP).items():
+        record = statistics["convergence"]["statistics"][observable.key]
         n, sem = np.array(record["k"], dtype=float), np.array(record["running_sem"])
         mean = abs(record["mean"])
         keep = np.isfinite(sem) & (sem > 0)
@@ -423,8 +424,8 @@ def pooled_answers(runs: list[Run], scene: str) -> dict:
         return {SLIDING_OBSERVABLE: {"value": value, "sem": sem, "n": 0, **cost}}
     pooled = pooled_statistics(runs)
     out = {}
-    for name, key in STICK_SLIP_OBSERVABLES.items():
-        s = pooled[key.removesuffix("_mean")]
+    for name, observable in traded(STICK_SLIP).items():
+        s = pooled[observable.key]
         out[name] = {"value": s["mean"], "sem": s["sem"], "n": s["n"], **cost}
     return out
 

@@ -21,9 +21,11 @@ the reason. A row's error bound is ``SAFETY`` times its measured error, and at l
 ``SAFETY`` times the spread over noise seeds that the table measured for its model (the
 PDE's; no resolution beats it). The cheapest row whose bound meets the tolerance wins; its
 bound is reported with the answer.
-Questions about grains (``MD_QUESTIONS``: dilation, the distribution of drop sizes)
-go to MD, which reports its standard error over the slips instead; so does a scene that
-asks for a model running in a process of its own (the MD, :func:`asks_md`).
+Questions about grains (the observables answering
+:data:`~stickslip.analysis.observables.GRAINS`: dilation, the distribution of drop sizes) go
+to MD, which reports its standard error over the slips instead; so does a scene that asks
+for a model running in a process of its own (the MD, :func:`asks_md`). What a scene may ask
+is the observable registry's (:func:`questions`).
 
 A stick-slip statistic asked of the MD (``model = "md"``) may be answered by a calibrated
 continuum instead, where the committed cross-check (:mod:`stickslip.campaigns.crosscheck`)
@@ -44,13 +46,12 @@ from dataclasses import dataclass, field
 from importlib.resources import as_file
 from pathlib import Path
 
+from stickslip.analysis.observables import GRAINS, SLIDING, answering, get, measured_by, traded
 from stickslip.campaigns import md_answers, registry
-from stickslip.campaigns.md_answers import EVENT_STATISTIC, choose_knobs
+from stickslip.campaigns.md_answers import choose_knobs
 from stickslip.campaigns.stopping import StoppingRule
 from stickslip.campaigns.tradeoff import (
     NOISE,
-    SLIDING_OBSERVABLE,
-    STICK_SLIP_OBSERVABLES,
     Resolution,
     run_stick_slip,
     sliding_stress,
@@ -71,18 +72,18 @@ MD_TABLE = "md_tradeoff.csv"
 MD_RECORD = "md_tradeoff.json"
 MD_FOLDER = Path("runs") / "scenes"  # where MD answers keep their runs, in the current folder
 DEFAULT_SEEDS = 2  # independent packings run side by side
-MD_QUESTIONS = {
-    "dilation": "dilation_mean",
-    "drop_size_distribution": "deflection_drop",
-}
-QUESTIONS = (*STICK_SLIP_OBSERVABLES, SLIDING_OBSERVABLE, *MD_QUESTIONS)
+
+
+def questions() -> tuple[str, ...]:
+    """What a scene may ask (the observable registry's): the trade studies' observables
+    (:func:`~stickslip.analysis.observables.traded`) and the questions about grains."""
+    return (*traded(), *answering(GRAINS))
 
 
 def needs(question: str) -> str:
-    """What a model must answer (:mod:`stickslip.campaigns.registry`) for ``question``."""
-    if question in MD_QUESTIONS:
-        return registry.GRAINS
-    return registry.SLIDING if question == SLIDING_OBSERVABLE else registry.STICK_SLIP
+    """What a model must answer (:mod:`stickslip.campaigns.registry`) for ``question``: the
+    kind of question its observable answers."""
+    return get(question).question
 
 
 @dataclass(frozen=True)
@@ -123,7 +124,8 @@ def read_scene(name: str | Path) -> Scene:
     ]
     question = data.get("question")
     tolerance = data.get("tolerance")
-    problems.append(one_of("question", question, QUESTIONS))
+    asked = questions()
+    problems.append(one_of("question", question, asked))
     if not isinstance(tolerance, int | float):
         problems.append(f"tolerance = {tolerance!r} must be a number (relative error)")
     else:
@@ -139,7 +141,7 @@ def read_scene(name: str | Path) -> Scene:
     if t_end is not None:
         problems.append(positive("t_end", t_end))
     model = data.get("model")
-    if model is not None and question in QUESTIONS:
+    if model is not None and question in asked:
         problems.append(one_of("model", model, registry.names(needs(question))))
     raise_problems(problems)
     scene = Scene(
@@ -160,7 +162,7 @@ def asks_md(scene: Scene, model: str | None = None) -> bool:
     the trade table: a question about grains, or a model asked for (``model``, else the
     scene's) that runs in a process of its own (:attr:`registry.Model.separate_process`)."""
     asked = model or scene.model
-    return scene.question in MD_QUESTIONS or (
+    return needs(scene.question) == GRAINS or (
         asked is not None and registry.get(asked).separate_process
     )
 
@@ -215,7 +217,8 @@ def choose(scene: Scene, rows: list[dict], model: str | None = None) -> Choice:
             [f"model = {model!r} does not answer {scene.question} (valid: {', '.join(able)})"]
         )
     if asks_md(scene, model):
-        stand_in, why_not = (None, "") if scene.question in MD_QUESTIONS else stand_in_for_md(scene)
+        grains = needs(scene.question) == GRAINS
+        stand_in, why_not = (None, "") if grains else stand_in_for_md(scene)
         return stand_in if stand_in is not None else _md_choice(scene, why_not)
     mine = [r for r in rows if r["observable"] == scene.question]
     if model is not None and not any(r["model"] == model for r in mine):
@@ -347,7 +350,7 @@ def _md_choice(scene: Scene, why_not_continuum: str = "") -> Choice:
     cannot tell from the finest, under the scene's own ``[md]`` settings."""
     grains = (
         ""
-        if scene.question not in MD_QUESTIONS
+        if needs(scene.question) != GRAINS
         else (
             f"{scene.question} is a property of the grains: the continuum models have none, so "
             "MD answers it; "
@@ -397,7 +400,7 @@ def answer(
         return _md_answer(
             scene, choice, md_out, jobs=jobs, scheduler=scheduler, workers=workers, say=say
         )
-    if scene.question == SLIDING_OBSERVABLE:
+    if needs(scene.question) == SLIDING:
         value, wall, _ = sliding_stress(res, p, scene.run_length())
     else:
         answers, wall = run_stick_slip(res, p, NOISE, scene.run_length())
@@ -423,7 +426,7 @@ def _md_answer(scene: Scene, choice: Choice, out: Path | None, **backend) -> dic
     cache = settings.pop("cache", None)
     settings.update(V0=p.V0, kappa=p.kappa, m=p.m)
     folder = out if out is not None else MD_FOLDER / f"{scene.name}-{_key(scene, settings)}"
-    statistic = EVENT_STATISTIC[scene.question]
+    statistic = get(scene.question).key
     spread = _relative_spread(scene.question)
     result = md_answers.answer(
         scene.question,
@@ -438,7 +441,7 @@ def _md_answer(scene: Scene, choice: Choice, out: Path | None, **backend) -> dic
     )
     runs = result.pop("pooled_runs")
     result["folder"] = str(folder)
-    if scene.question == "drop_size_distribution":
+    if get(scene.question).distribution:
         sizes, fraction = ccdf(pooled_event_values(runs)[statistic])
         result["distribution"] = {
             "drop": list(map(float, sizes)),
@@ -450,7 +453,7 @@ def _md_answer(scene: Scene, choice: Choice, out: Path | None, **backend) -> dic
 def _relative_spread(question: str) -> float:
     """The statistic's relative spread over slips, as the MD trade study measured it (for
     the planned number of events and the rule's coverage), else 0.5."""
-    name = "deflection_drop" if question == "drop_size_distribution" else question
+    name = measured_by(question)
     with as_file(shipped_table(MD_RECORD)) as path:
         record = json.loads(Path(path).read_text())
     found = record.get("convergence", {}).get(name, {}).get("relative_std")

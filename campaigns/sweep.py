@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from stickslip.analysis import load_run
+from stickslip.analysis.observables import get
 from stickslip.analysis.slips import slip_statistics
 from stickslip.campaigns import registry
 from stickslip.campaigns.backend import check_backend
@@ -50,7 +51,7 @@ from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.core.keys import content_key
 from stickslip.core.paper import NOISE_RATE
 from stickslip.core.runformat import RunFileError, remove_temporaries, write_run
-from stickslip.core.sweeptable import write_table
+from stickslip.core.sweeptable import COLUMNS, write_table
 from stickslip.core.validation import (
     ParameterError,
     in_range,
@@ -166,32 +167,30 @@ def _first_state(spec: SweepSpec, p: ContinuumParameters, direction: str):
 
 
 def _row(spec, run, direction, index, key) -> dict:
+    """The point's row of the sweep table (:data:`stickslip.core.sweeptable.COLUMNS`): the
+    point's parameters and place, then its slip statistics by their keys, and the column
+    named after the observable V_m its mean (the registry's key), or the largest V of the
+    second half when the plate does not slip."""
     stats = slip_statistics(run)
     s = run.series
+    v_m = get("V_m")
     if stats["n_slips"] > 0:
-        V_m = stats["v_max_mean"]
+        stats[v_m.name] = stats[v_m.mean_key]
     else:
-        V_m = float(s.V[s.t >= 0.5 * s.t[-1]].max())
+        stats[v_m.name] = float(s.V[s.t >= 0.5 * s.t[-1]].max())
     p = run.parameters
-    return {
+    point = {
         "model": spec.model,
         "kappa": p["kappa"],
         "m": p["m"],
         "direction": direction,
         "index": index,
         "V0": p["V0"],
-        "regime": stats["regime"],
-        "n_slips": stats["n_slips"],
-        "period_mean": stats["period_mean"],
-        "slip_duration_mean": stats["slip_duration_mean"],
-        "V_m": V_m,
-        "onset_stress_ratio_mean": stats["onset_stress_ratio_mean"],
-        "stress_ratio_mean": stats["stress_ratio_mean"],
-        "v_mean": stats["v_mean"],
         "t_end": p["t_end"],
         "wall_time_s": run.wall_time_s,
         "key": key,
     }
+    return {c: point[c] if c in point else stats[c] for c in COLUMNS}
 
 
 @dataclass(frozen=True)

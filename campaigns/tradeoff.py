@@ -8,6 +8,8 @@ Two scenes at the paper's parameters (m = 20, kappa = 2.7, noise rate 1e-4):
   deflection drop and V_m (the mean peak plate velocity of a slip);
 * steady sliding at V0 = 0.5: the stress ratio |sigma|/m.
 
+(The observables of :data:`stickslip.analysis.observables.TRADEOFF`, read from the registry.)
+
 Knobs: for the PDE the grid dy (at the finest time control, rtol 1e-6), the adaptive
 tolerance rtol (at dy = 0.1), fixed time steps dt (at dy = 0.1, the noise as a rate, so
 the physics is the same at every dt), two cheap combinations, and the noise's seed (the
@@ -31,6 +33,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from stickslip.analysis import observables
 from stickslip.analysis.slips import slip_statistics
 from stickslip.campaigns import registry
 from stickslip.continuum.order_parameter import DEFAULT_DY
@@ -42,14 +45,9 @@ STICK_SLIP = ContinuumParameters()
 SLIDING = ContinuumParameters(V0=0.5)
 NOISE = Noise(rate=NOISE_RATE)
 SLIDING_T_END = 150.0
-STICK_SLIP_OBSERVABLES = {
-    "period": "period_mean",
-    "slip_duration": "slip_duration_mean",
-    "onset_stress_ratio": "onset_stress_ratio_mean",
-    "deflection_drop": "deflection_drop_mean",
-    "V_m": "v_max_mean",
-}
-SLIDING_OBSERVABLE = "sliding_stress_ratio"
+(SLIDING_OBSERVABLE,) = observables.traded(observables.SLIDING)
+"""The study's one steady-sliding observable (the stress ratio, which a steady state gives);
+its stick-slip ones are the registry's (:func:`stickslip.analysis.observables.traded`)."""
 FINE_RTOL = 1e-6
 
 
@@ -155,7 +153,8 @@ def run_stick_slip(
     """Stick-slip answers of one model and resolution: ({observable: value}, wall s)."""
     run = time_run(resolution, p, noise, t_end)
     stats = slip_statistics(run)
-    answers = {name: float(stats[key]) for name, key in STICK_SLIP_OBSERVABLES.items()}
+    measured = observables.traded(observables.STICK_SLIP)
+    answers = {name: float(stats[o.mean_key]) for name, o in measured.items()}
     return answers, run.wall_time_s
 
 
@@ -171,7 +170,7 @@ def sliding_stress(resolution: Resolution, p: ContinuumParameters, t_end: float)
         return value, time.perf_counter() - start, 0.0
     run = time_run(resolution, p, NOISE, t_end)
     stats = slip_statistics(run)
-    return float(stats["stress_ratio_mean"]), run.wall_time_s, t_end
+    return float(stats[observables.get(SLIDING_OBSERVABLE).mean_key]), run.wall_time_s, t_end
 
 
 def richardson(fine: float, coarse: float, ratio: float, order: float = 2.0) -> float:
@@ -236,7 +235,7 @@ def _stick_slip_rows(
         None,
     )
     rows = []
-    for name in STICK_SLIP_OBSERVABLES:
+    for name in observables.traded(observables.STICK_SLIP):
         reference = richardson(by_dy[fine][name], by_dy[coarse][name], coarse / fine)
         source = f"pde dy->0 (Richardson, dy = {fine:g}, {coarse:g}; rtol {FINE_RTOL:g})"
         if time_check is not None and DEFAULT_DY in by_dy:

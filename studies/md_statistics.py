@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.analysis.observables import CROSSCHECK, get
 from stickslip.analysis.slips import event_values
 from stickslip.campaigns.ensemble import (
     RECORD,
@@ -48,15 +49,9 @@ SCENES = {
     (0.01, 10.0): 120.0,
 }
 PAPER_SIZE = {"grains": 3000, "Lx": 100.0, "m": 20.0, "preload": 0.25}
-TABLE_ROWS = {  # docs/results.md's row name of each pooled statistic
-    "period": "period",
-    "onset_stress_ratio": "onset \\|sigma\\|/m",
-    "slip_duration": "slip duration",
-    "deflection_drop": "deflection drop",
-    "deflection_min": "\\|Delta\\| after a slip",
-    "v_max": "V_m",
-    "precursor_lead": "precursor lead",
-}
+TABLE_ROWS = (*CROSSCHECK, "precursor_lead")
+"""docs/results.md's rows: the cross-check's statistics and the precursor lead (observables
+of :mod:`stickslip.analysis.observables`, under their headings)."""
 
 
 def scene_folder(runs: Path, V0: float, kappa: float) -> Path:
@@ -95,10 +90,10 @@ def markdown_table(scenes: dict) -> str:
     columns = list(scenes.values())
     head = [f"V0 = {c['V0']:g}, kappa = {c['kappa']:g}" for c in columns]
     lines = ["| statistic | " + " | ".join(head) + " |", "|---" * (len(head) + 1) + "|"]
-    for name, label in TABLE_ROWS.items():
-        cells = [c["statistics"][name] for c in columns]
+    for observable in map(get, TABLE_ROWS):
+        cells = [c["statistics"][observable.key] for c in columns]
         text = [f"{s['mean']:.3g} +- {s['sem']:.2g} ({s['n']})" for s in cells]
-        lines.append(f"| {label} | " + " | ".join(text) + " |")
+        lines.append(f"| {observable.heading} | " + " | ".join(text) + " |")
     below = [c["below_m_delta_star_over_kappa"] for c in columns]
     text = [f"{b['below']} of {b['of']} (m delta_*/kappa = {b['threshold']:.3g})" for b in below]
     lines.append("| slips ending below m delta_*/kappa | " + " | ".join(text) + " |")

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from scipy import stats
 
+from stickslip.analysis.observables import traded
 from stickslip.analysis.tradeoff_plots import plot_observable
 from stickslip.campaigns.md_answers import (
     DEFAULT_TOLERANCES,
@@ -40,15 +41,6 @@ from stickslip.campaigns.tradeoff import Resolution
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import git_commit
 from stickslip.core.tradetable import parse_settings, read_table, settings_text, write_table
-
-OBSERVABLES = {  # the table's columns: observable, heading
-    "period": "period",
-    "slip_duration": "slip duration",
-    "onset_stress_ratio": "onset \\|sigma\\|/m",
-    "deflection_drop": "deflection drop",
-    "V_m": "V_m",
-    "sliding_stress_ratio": "sliding \\|sigma\\|/m",
-}
 
 
 def joint_differences(rows: list[dict], knob: str, observables: list[str]) -> dict[str, dict]:
@@ -78,17 +70,20 @@ def slips_of(record: dict, res: Resolution) -> int:
 def markdown_table(rows: list[dict], record: dict) -> str:
     """The study as docs/md.md's Markdown table: per setting its slips, its costs and, per
     observable, value +- sem for each reference (and the seeds), else the error against the
-    reference and z (:func:`~stickslip.campaigns.md_answers.knob_differences`)."""
+    reference and z (:func:`~stickslip.campaigns.md_answers.knob_differences`); its columns
+    are the trade studies' observables under their headings (the observable registry's,
+    :func:`~stickslip.analysis.observables.traded`)."""
+    observables = traded()
     cells: dict[tuple, dict] = {}
     for r in rows:
         cells.setdefault((r["knob"], r["knob_value"]), {})[r["observable"]] = r
     heads = ["setting", "slips", "cost stick-slip / sliding [s per time unit]"]
-    lines = ["| " + " | ".join(heads + list(OBSERVABLES.values())) + " |"]
-    lines.append("|---" * (len(heads) + len(OBSERVABLES)) + "|")
+    lines = ["| " + " | ".join(heads + [o.heading for o in observables.values()]) + " |"]
+    lines.append("|---" * (len(heads) + len(observables)) + "|")
     differences = {  # (knob, observable): knob_differences, each series computed once
         (k, o): knob_differences(rows, k, [o])
         for k in dict.fromkeys(k for k, _ in cells)
-        for o in OBSERVABLES
+        for o in observables
     }
     order = sorted(cells, key=lambda kv: (KNOBS.index(kv[0]), (kv[0] != "seed") * -kv[1], kv[1]))
     for knob, value in order:
@@ -98,7 +93,7 @@ def markdown_table(rows: list[dict], record: dict) -> str:
         costs = [mine[o]["cost"] for o in ("period", "sliding_stress_ratio") if o in mine]
         line = [f"{knob} {value:g}", str(slips_of(record, res))]
         line.append(" / ".join(f"{c:.2f}" for c in costs))
-        for observable in OBSERVABLES:
+        for observable in observables:
             r = mine.get(observable)
             entry = differences[(knob, observable)].get(value)
             if r is None:
