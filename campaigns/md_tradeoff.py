@@ -57,7 +57,6 @@ import math
 import subprocess
 import sys
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -68,6 +67,7 @@ from stickslip.analysis.ensemble import pooled_statistics
 from stickslip.analysis.equivalence import slips_to_decide
 from stickslip.analysis.observables import STICK_SLIP, get, traded
 from stickslip.analysis.slips import slip_statistics
+from stickslip.campaigns.backend import as_finished
 from stickslip.campaigns.md_answers import DEFAULT_TOLERANCES, knob_differences
 from stickslip.campaigns.tradeoff import SLIDING_OBSERVABLE, Resolution
 from stickslip.core.runformat import Run, read_run
@@ -443,13 +443,14 @@ def md_tradeoff(
     """Run the study: (the rows of the trade table, the study's record).
 
     Every resolution but the seed series runs ``study.replicas`` seeds, pooled; ``jobs``
-    runs go at once (each on one core: costs are then measured with the others running
-    beside, the same for every run). The record holds the refused settings with the
-    parameter check's messages, the runs that failed (their setting is left out of the
-    rows, each series measured against its finest setting that ran) with their error,
-    every run (settings, wall seconds, the wall seconds its packing took to prepare and
-    whether that happened now, regime, slips), the standard error against the number of
-    slips from the stick-slip run with the most slips, and the seed scatter.
+    runs go at once (:func:`stickslip.campaigns.backend.as_finished`; each on one core:
+    costs are then measured with the others running beside, the same for every run). The
+    record holds the refused settings with the parameter check's messages, the runs that
+    failed (their setting is left out of the rows, each series measured against its finest
+    setting that ran) with their error, every run (settings, wall seconds, the wall seconds
+    its packing took to prepare and whether that happened now, regime, slips), the standard
+    error against the number of slips from the stick-slip run with the most slips, and the
+    seed scatter.
     """
     accepted, refused = check_settings(study)
     for entry in refused:
@@ -467,25 +468,26 @@ def md_tradeoff(
             tasks.append(((text, scene), p, path, cache, quiet, reuse, scene, text, jobs))
     measured: dict[tuple[str, str], Run] = {}
     record_runs, failed = [], []
-    with ProcessPoolExecutor(max_workers=max(1, jobs)) as pool:
-        for i, (key, found, error) in enumerate(pool.map(_run_task, tasks), 1):
-            text, scene = key
-            if found is None:
-                failed.append({"scene": scene, "settings": text, "message": error})
-                announce(f"[{i}/{len(tasks)}] {scene} {text}: failed, left out: {error}")
-                continue
-            run, entry = found
-            stats = slip_statistics(run)
-            entry["regime"] = stats["regime"]
-            if scene == "stick-slip":
-                entry["slips"] = int(stats["n_slips"])
-            measured[key] = run
-            record_runs.append(entry)
-            announce(
-                f"[{i}/{len(tasks)}] {scene} {text}: {run.wall_time_s:.1f} s, "
-                f"{entry['cost']:.3f} s per time unit; {entry['regime']}"
-                + (f", {entry['slips']} slips" if "slips" in entry else "")
-            )
+    finished = as_finished(_run_task, [(task,) for task in tasks], jobs=max(1, jobs))
+    for i, (_, future) in enumerate(finished, 1):
+        key, found, error = future.result()
+        text, scene = key
+        if found is None:
+            failed.append({"scene": scene, "settings": text, "message": error})
+            announce(f"[{i}/{len(tasks)}] {scene} {text}: failed, left out: {error}")
+            continue
+        run, entry = found
+        stats = slip_statistics(run)
+        entry["regime"] = stats["regime"]
+        if scene == "stick-slip":
+            entry["slips"] = int(stats["n_slips"])
+        measured[key] = run
+        record_runs.append(entry)
+        announce(
+            f"[{i}/{len(tasks)}] {scene} {text}: {run.wall_time_s:.1f} s, "
+            f"{entry['cost']:.3f} s per time unit; {entry['regime']}"
+            + (f", {entry['slips']} slips" if "slips" in entry else "")
+        )
 
     def complete(res: Resolution) -> bool:
         return all(

@@ -203,13 +203,24 @@ def _md_options() -> tuple[Option, ...]:
     return (*found, Option("cache", str, None, "the packing cache folder"))
 
 
-def _sliding_state(p: ContinuumParameters, noise: Noise, settings: dict) -> dict | None:
-    """The PDE's steady sliding from the direct solver (None where it finds none)."""
-    try:
-        s = sliding.steady_sliding(p, settings["dy"])
-    except sliding.SlidingSolveError:
-        return None
-    return {"rho": s.rho, "Delta": -s.sigma / p.kappa, "V": p.V0}
+def _direct_sliding_state(
+    solve: Callable[[ContinuumParameters, dict], sliding.SteadySliding],
+) -> Callable[[ContinuumParameters, Noise, dict], dict | None]:
+    """A ``steady_state`` hook from a direct steady-sliding solver ``solve(p, settings)``:
+    the state where it finds one, None where it fails."""
+
+    def state(p: ContinuumParameters, noise: Noise, settings: dict) -> dict | None:
+        try:
+            s = solve(p, settings)
+        except sliding.SlidingSolveError:
+            return None
+        return {"rho": s.rho, "Delta": -s.sigma / p.kappa, "V": p.V0}
+
+    return state
+
+
+_sliding_state = _direct_sliding_state(lambda p, s: sliding.steady_sliding(p, s["dy"]))
+"""The PDE's steady sliding from the direct solver."""
 
 
 def _front_sliding_state(p: ContinuumParameters, noise: Noise, settings: dict) -> dict | None:
@@ -225,13 +236,10 @@ def _roots_term(settings: dict) -> dict:
     return {name: settings[name] for name in ROOTS_TERM}
 
 
-def _roots_sliding_state(p: ContinuumParameters, noise: Noise, settings: dict) -> dict | None:
-    """The roots variant's steady sliding from the direct solver (None where none)."""
-    try:
-        s = roots.roots_sliding(p, settings["dy"], **_roots_term(settings))
-    except sliding.SlidingSolveError:
-        return None
-    return {"rho": s.rho, "Delta": -s.sigma / p.kappa, "V": p.V0}
+_roots_sliding_state = _direct_sliding_state(
+    lambda p, s: roots.roots_sliding(p, s["dy"], **_roots_term(s))
+)
+"""The roots variant's steady sliding from the direct solver."""
 
 
 RTOL = Option("rtol", float, None, "adaptive steps: relative local error (default: the model's)")

@@ -8,8 +8,8 @@ a contact of mobilisation
 .. math:: m = |F_t| / (\mu |F_n|) \in [0, 1]
 
 slides at the tolerance ``tol`` when m >= 1 - tol. LAMMPS caps |F_t| at exactly mu |F_n|,
-so the strictest tolerance that counts every capped contact is 1e-9 (the MD's
-:data:`stickslip.orchestrate.profiles.SLIDING_TOLERANCE`); a looser one (1e-2, say) also
+so the strictest tolerance that counts every capped contact is 1e-9, the MD's own rule
+(:data:`SLIDING_CLASS`, the profiles' rho); a looser one (1e-2, say) also
 counts contacts just below the limit, the ones about to slip.
 
 The MD run files store, per depth bin and profile, how many contacts fell into each class of
@@ -32,6 +32,8 @@ first, 1e-9, is the MD's own rule and the strictest the classes resolve."""
 EDGES = np.array([0.0, *sorted(1.0 - tol for tol in TOLERANCES), math.inf])
 """Class edges of the mobilisation m = |F_t|/(mu |F_n|): class k holds EDGES[k] <= m <
 EDGES[k + 1]; the last class, m >= 1 - 1e-9, the contacts at the Coulomb limit."""
+SLIDING_CLASS = EDGES.size - 2
+"""The last class, the contacts sliding at the MD's own tolerance 1e-9."""
 
 
 def mobilisation_class(fn: np.ndarray, ft: np.ndarray, mu: float) -> np.ndarray:

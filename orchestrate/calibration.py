@@ -501,28 +501,17 @@ def _parameters(scene: Scene, layer_depth: float) -> dict:
     """The run file's parameters: the packing's and the sampling's (the contact model with
     its derived kt, gamma_t, dt, t_c), the scene's, and the derived step counts."""
     md = scene.md
-    out = md.packing_key()
-    out.update(
-        dt=md.time_step,
-        collision_time=md.collision_time,
-        kt=md.kt,
-        gamma_t=md.gamma_t,
-        d_lo=md.d_lo,
-        d_hi=md.d_hi,
-        d_wall=WALL_DIAMETER,
-        n_wall=md.n_wall,
-        series_interval=md.series_interval,
-        sample_interval=md.sample_interval,
-        profile_interval=md.profile_interval,
-        bin_width=md.bin_width,
-        n_series=md.n_series,
-        n_sample=md.n_sample,
-        samples_per_profile=md.samples_per_profile,
-        n_steps=scene.n_steps,
-        t_end=scene.n_steps * md.time_step,
-        layer_depth=layer_depth,
-    )
-    return out
+    return {
+        **md.packing_key(),
+        **md.contact_and_sampling(),
+        "series_interval": md.series_interval,
+        "sample_interval": md.sample_interval,
+        "profile_interval": md.profile_interval,
+        "bin_width": md.bin_width,
+        "n_steps": scene.n_steps,
+        "t_end": scene.n_steps * md.time_step,
+        "layer_depth": layer_depth,
+    }
 
 
 def _attrs(scene: Scene, packing: Packing, eng: Engine, deck: str, restored: float) -> dict:

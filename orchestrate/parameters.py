@@ -539,29 +539,36 @@ class MDParameters:
         text = json.dumps(self.packing_key(), sort_keys=True) + extra
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    def contact_and_sampling(self) -> dict:
+        """The derived numbers every MD run file records: the time step and collision time,
+        the contact model's kt and gamma_t, the grain and wall sizes, and the sampling's
+        step counts."""
+        return {
+            "dt": self.time_step,
+            "collision_time": self.collision_time,
+            "kt": self.kt,
+            "gamma_t": self.gamma_t,
+            "d_lo": self.d_lo,
+            "d_hi": self.d_hi,
+            "d_wall": WALL_DIAMETER,
+            "n_wall": self.n_wall,
+            "n_series": self.n_series,
+            "n_sample": self.n_sample,
+            "samples_per_profile": self.samples_per_profile,
+        }
+
     def run_parameters(self) -> dict:
         """Every parameter and derived number, for the run file (``m``, ``kappa``, ``V0``,
         ``V_tr`` as ``analysis.slips`` reads them)."""
-        out = asdict(self)
-        out.update(
-            dt=self.time_step,
-            collision_time=self.collision_time,
-            kt=self.kt,
-            gamma_t=self.gamma_t,
-            M=self.M,
-            K=self.K,
-            Delta0=self.Delta0,
-            d_lo=self.d_lo,
-            d_hi=self.d_hi,
-            d_wall=WALL_DIAMETER,
-            n_wall=self.n_wall,
-            n_steps=self.n_steps,
-            n_series=self.n_series,
-            n_sample=self.n_sample,
-            samples_per_profile=self.samples_per_profile,
-            dump_steps=self.dump_steps,
-        )
-        return out
+        return {
+            **asdict(self),
+            **self.contact_and_sampling(),
+            "M": self.M,
+            "K": self.K,
+            "Delta0": self.Delta0,
+            "n_steps": self.n_steps,
+            "dump_steps": self.dump_steps,
+        }
 
 
 def _subnormal(name: str, value: object, derived: bool = False) -> str | None:

@@ -25,22 +25,6 @@ from stickslip.core.grains import DepthBins
 from stickslip.core.runformat import Profiles
 from stickslip.orchestrate.snapshot import Snapshot
 
-SLIDING_TOLERANCE = 1e-9
-
-
-def sliding(fn: np.ndarray, ft: np.ndarray, mu: float) -> np.ndarray:
-    """Mask of sliding contacts: |F_t| >= (1 - 1e-9) mu |F_n|.
-
-    Parameters
-    ----------
-    fn, ft : ndarray
-        Normal force and tangential force magnitude per contact. Units: m_p g.
-    mu : float
-        Coulomb friction coefficient.
-    """
-    return np.abs(ft) >= (1.0 - SLIDING_TOLERANCE) * mu * np.abs(fn)
-
-
 N_CLASSES = mobilisation.EDGES.size - 1
 
 
@@ -82,13 +66,14 @@ class ProfileAccumulator:
     def add_snapshot(self, snap: Snapshot, mu: float) -> None:
         """Add one snapshot: its contacts by contact point, its local grains by centre."""
         grains = snap.local_grains
+        classes = mobilisation.mobilisation_class(snap.fn, snap.ft, mu)
         self.add(
             snap.t,
             snap.contact_y - snap.plate_bottom,
-            ~sliding(snap.fn, snap.ft, mu),
+            classes < mobilisation.SLIDING_CLASS,  # static at the MD's own 1e-9
             snap.y[: snap.n_local][grains] - snap.plate_bottom,
             snap.vx[grains],
-            mobilisation.mobilisation_class(snap.fn, snap.ft, mu),
+            classes,
         )
 
     @staticmethod

@@ -68,6 +68,7 @@ from stickslip.core.paper import NOISE_STEP
 from stickslip.core.validation import ParameterError
 
 EXAMPLES = int(os.environ.get("STICKSLIP_EXTREMES_EXAMPLES", "0"))
+SEARCH = {"deadline": None, "derandomize": True}  # every search: reproducible, untimed
 DY = 0.2  # the default grid's order of accuracy is tested elsewhere; keep examples short
 GROWTH = 0.5  # the preload's growth rate, as a fraction of the largest, (2 rho_* - 1)/eps
 U_ONSET = 0.1  # the solid deficit 1 - rho at the plate by which a slip has started
@@ -406,12 +407,7 @@ BACKWARD_OVERSHOOT = {
 def _pde_search(capsys, examples: int) -> None:
     outcomes = []
 
-    @settings(
-        max_examples=examples,
-        deadline=None,
-        suppress_health_check=[HealthCheck.too_slow],
-        derandomize=True,
-    )
+    @settings(max_examples=examples, suppress_health_check=[HealthCheck.too_slow], **SEARCH)
     @given(box=BOX)
     @example(box=BACKWARD_OVERSHOOT)
     # short slips (between such backward "sticks") whose balance error came from their first
@@ -427,16 +423,12 @@ def _pde_search(capsys, examples: int) -> None:
     _report(capsys, "PDE", outcomes)
 
 
-def test_pde_over_the_parameter_box(capsys):
-    _pde_search(capsys, EXAMPLES or 36)
+@pytest.mark.parametrize("examples", [36, pytest.param(400, marks=pytest.mark.slow)])
+def test_pde_over_the_parameter_box(capsys, examples):
+    _pde_search(capsys, EXAMPLES or examples)
 
 
-@pytest.mark.slow
-def test_pde_over_the_parameter_box_longer(capsys):
-    _pde_search(capsys, EXAMPLES or 400)
-
-
-@settings(max_examples=EXAMPLES or 6, deadline=None, derandomize=True)
+@settings(max_examples=EXAMPLES or 6, **SEARCH)
 @given(box=QUIET_BOX)
 # a short slip whose balance error came from its first step, as in the box search's second
 # example
@@ -547,12 +539,7 @@ def check_reduced_slip(run, model: ReducedFrontModel) -> bool:
 def _reduced_search(capsys, examples: int) -> None:
     outcomes = []
 
-    @settings(
-        max_examples=examples,
-        deadline=None,
-        suppress_health_check=[HealthCheck.too_slow],
-        derandomize=True,
-    )
+    @settings(max_examples=examples, suppress_health_check=[HealthCheck.too_slow], **SEARCH)
     @given(box=BOX)
     @example(box=STRONG_NOISE)
     # a preloaded layer that could not hold the spring started in stick above V_tr, where no
@@ -571,13 +558,9 @@ def _reduced_search(capsys, examples: int) -> None:
     _report(capsys, "reduced model", outcomes)
 
 
-def test_reduced_model_over_the_parameter_box(capsys):
-    _reduced_search(capsys, EXAMPLES or 40)
-
-
-@pytest.mark.slow
-def test_reduced_model_over_the_parameter_box_longer(capsys):
-    _reduced_search(capsys, EXAMPLES or 1000)
+@pytest.mark.parametrize("examples", [40, pytest.param(1000, marks=pytest.mark.slow)])
+def test_reduced_model_over_the_parameter_box(capsys, examples):
+    _reduced_search(capsys, EXAMPLES or examples)
 
 
 def test_strong_noise_example_raises_the_cut_off():
@@ -588,7 +571,7 @@ def test_strong_noise_example_raises_the_cut_off():
     assert reduced_cut_off(p, STRONG_NOISE["noise_rate"]) == pytest.approx(0.04)
 
 
-@settings(max_examples=EXAMPLES or 20, deadline=None, derandomize=True)
+@settings(max_examples=EXAMPLES or 20, **SEARCH)
 @given(box=QUIET_BOX)
 # explosive growth: one step crossed both V_tr and xi_c, and the step was landed on the
 # later switch, or not landed at all (now the earlier one is landed on, or the step retried)

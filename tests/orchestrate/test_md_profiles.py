@@ -4,14 +4,16 @@ import numpy as np
 import pytest
 
 from stickslip.core.grains import DepthBins
-from stickslip.orchestrate.profiles import ProfileAccumulator, sliding
+from stickslip.core.mobilisation import SLIDING_CLASS, mobilisation_class
+from stickslip.orchestrate.profiles import ProfileAccumulator
 from stickslip.orchestrate.snapshot import atom_indices
 
 
 def test_a_contact_at_the_coulomb_limit_slides_and_one_below_it_sticks():
     fn = np.array([10.0, 10.0, -10.0, 4.0])
     ft = np.array([5.0, 5.0 * (1 - 1e-6), 5.0, 0.0])
-    assert sliding(fn, ft, 0.5).tolist() == [True, False, True, False]
+    sliding = mobilisation_class(fn, ft, 0.5) == SLIDING_CLASS
+    assert sliding.tolist() == [True, False, True, False]
 
 
 def test_depth_bins_count_down_from_the_plate():
