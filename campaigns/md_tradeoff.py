@@ -94,13 +94,10 @@ class Study:
     base's ``grains_per_length`` its finest). ``plate`` and the two V0 are the point.
 
     The default is sized for the equivalence rule
-    (:data:`~stickslip.campaigns.md_answers.DEFAULT_TOLERANCES`): 4 packings of 160 time
-    units give some 40 slips per setting, so that at the measured spreads over slips
-    (relative standard deviations 0.21 for the period and V_m, 0.25 for the slip duration,
-    0.31 for the onset and 0.66 for the deflection drop, docs/md.md) the 90 % interval of a
-    difference from the finest is +-0.08 in the period and V_m, which decides them at their
-    tolerances (0.10, 0.14). The others would take more
-    (:func:`slips_to_decide`); the study says how many.
+    (:mod:`stickslip.analysis.equivalence`, at each observable's tolerance): 4 packings of
+    160 time units, some 40 slips per setting; docs/md.md gives the spreads over slips it
+    was sized from, and :func:`~stickslip.analysis.equivalence.slips_to_decide` what each
+    statistic would take.
     """
 
     base: dict = field(

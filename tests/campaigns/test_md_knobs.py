@@ -8,7 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from stickslip.analysis.equivalence import ADMITTED, REFUSED, UNDECIDED, equivalence
+from stickslip.analysis.equivalence import (
+    ADMITTED,
+    REFUSED,
+    UNDECIDED,
+    equivalence,
+    slips_to_decide,
+)
 from stickslip.campaigns.md_answers import cheapest_equivalent, choose_knobs
 
 
@@ -103,3 +109,12 @@ def test_the_layers_depth_is_chosen_by_the_same_rule_and_the_reason_names_its_ro
     knobs, why = choose_knobs(ROWS + depth, "period", 0.1)
     assert knobs == {"dt_factor": 35.0, "kn": 2e5, "depth": 20.0}
     assert "the row depth 20 of the trade study, admitted" in why
+
+
+def test_the_slips_to_decide_make_the_interval_as_wide_as_the_room_left_by_the_difference():
+    n = slips_to_decide(0.2, 0.1)
+    sem = 0.2 / math.sqrt(n)  # relative sem of each setting's mean over n slips
+    found = equivalence(1.0, sem, 1.0, sem, 0.1)
+    assert found.high == pytest.approx(0.1, rel=1e-9)  # the interval just reaches the tolerance
+    assert slips_to_decide(0.2, 0.1, difference=0.05) == pytest.approx(4 * n)  # half the room
+    assert math.isinf(slips_to_decide(0.2, 0.1, difference=0.1))
