@@ -153,12 +153,18 @@ def choose_knobs(
         if not best:
             continue
         chosen[knob] = best["value"]
-        text = (
-            f"{knob} = {best['value']:g}: the cheapest in the MD table equal to {knob} = "
-            f"{best['finest']:g} within +-{tolerances[name]:g} ({best['cost_ratio']:.2f}x its "
-            f"cost; the row {knob} {best['value']:g} of the trade study, "
-            f"{best['equivalence'][name].text()})"
-        )
+        if best["value"] == best["finest"]:
+            text = (
+                f"{knob} = {best['value']:g}: the finest of the trade study, nothing cheaper "
+                f"admitted within +-{tolerances[name]:g}"
+            )
+        else:
+            text = (
+                f"{knob} = {best['value']:g}: the cheapest in the MD table equal to {knob} = "
+                f"{best['finest']:g} within +-{tolerances[name]:g} ({best['cost_ratio']:.2f}x "
+                f"its cost; the row {knob} {best['value']:g} of the trade study, "
+                f"{best['equivalence'][name].text()})"
+            )
         for value, entry in sorted(best["undecided"].items()):
             text += f"; {knob} = {value:g} {entry['equivalence'][name].text()}"
         why.append(text)
