@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -113,6 +114,9 @@ def against_committed(pooled: dict, committed: Path) -> list[str]:
     for name in observables.CROSSCHECK:
         observable = observables.get(name)
         mine, theirs = pooled[observable.key], record["statistics"][observable.key]
+        if not math.isfinite(mine["sem"]):
+            lines.append(f"  {name}: no standard error from {mine['n']} slips")
+            continue
         verdict = equivalence(
             mine["mean"], mine["sem"], theirs["mean"], theirs["sem"], observable.tolerance
         )
