@@ -225,9 +225,12 @@ def layer_profiles(
 
 def run_bins(run: Run) -> DepthBins:
     """The depth bins of an MD run's stored profiles."""
-    if run.model != "md" or run.profiles is None:
+    if run.profiles is None or "bin_width" not in run.parameters:
         raise ParameterError(
-            [f"run model = {run.model!r}: a trajectory belongs to an md run (with profiles)"]
+            [
+                f"run model = {run.model!r} records no depth bins of grains (bin_width and "
+                "profiles): a trajectory belongs to an MD run"
+            ]
         )
     return DepthBins(float(run.parameters["bin_width"]), len(run.profiles.y))
 

@@ -15,9 +15,12 @@ from stickslip.analysis.trajectory import (
     disk_area_below,
     layer_profiles,
     open_trajectory,
+    run_bins,
     run_layer_profiles,
 )
 from stickslip.cli import main
+from stickslip.continuum.parameters import ContinuumParameters, Noise
+from stickslip.continuum.pde import run_pde
 from stickslip.core.grains import DepthBins
 from stickslip.core.runformat import read_run
 from stickslip.core.validation import ParameterError
@@ -225,3 +228,9 @@ def test_the_deck_dumps_on_the_sampled_steps_only_when_asked():
     line = next(ln for ln in deck.splitlines() if ln.startswith("dump            trajectory"))
     assert f"custom {3 * p.n_sample} trajectory.lammpsdump id type mass radius" in line
     assert "dump            trajectory" not in render_shear(MDParameters(), "packing.restart")
+
+
+def test_a_run_without_depth_bins_of_grains_has_no_trajectory_bins():
+    run = run_pde(ContinuumParameters(V0=0.1), Noise(0.0), t_end=1.0)  # profiles, no bins
+    with pytest.raises(ParameterError, match="records no depth bins of grains"):
+        run_bins(run)
