@@ -15,12 +15,9 @@ from stickslip.analysis.trajectory import (
     disk_area_below,
     layer_profiles,
     open_trajectory,
-    run_bins,
     run_layer_profiles,
 )
 from stickslip.cli import main
-from stickslip.continuum.parameters import ContinuumParameters, Noise
-from stickslip.continuum.pde import run_pde
 from stickslip.core.grains import DepthBins
 from stickslip.core.runformat import read_run
 from stickslip.core.validation import ParameterError
@@ -127,7 +124,7 @@ def test_analyze_refuses_a_trajectory_for_a_continuum_run(tmp_path, capsys):
     assert main(args) == 0
     dump = write_dump(tmp_path / "known.lammpsdump", [(0, 0.0)])
     assert main(["analyze", str(run), "--trajectory", str(dump)]) == 2
-    assert "md run" in capsys.readouterr().err
+    assert "records no depth bins of grains" in capsys.readouterr().err
     assert main(["analyze", str(run), "--profiles-out", str(tmp_path / "p.json")]) == 2
     assert "--trajectory" in capsys.readouterr().err
 
@@ -228,9 +225,3 @@ def test_the_deck_dumps_on_the_sampled_steps_only_when_asked():
     line = next(ln for ln in deck.splitlines() if ln.startswith("dump            trajectory"))
     assert f"custom {3 * p.n_sample} trajectory.lammpsdump id type mass radius" in line
     assert "dump            trajectory" not in render_shear(MDParameters(), "packing.restart")
-
-
-def test_a_run_without_depth_bins_of_grains_has_no_trajectory_bins():
-    run = run_pde(ContinuumParameters(V0=0.1), Noise(0.0), t_end=1.0)  # profiles, no bins
-    with pytest.raises(ParameterError, match="records no depth bins of grains"):
-        run_bins(run)
