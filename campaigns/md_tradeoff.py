@@ -110,7 +110,7 @@ class Study:
     grains: tuple[int, ...] = (750, 1500)
     seed: tuple[int, ...] = (1, 2, 3, 4)
     stick_slip_t_end: float = 160.0
-    sliding_t_end: float = 4 * 2 * math.pi * math.sqrt(PLATE["m"] / PLATE["kappa"])
+    sliding_t_end: float | None = None  # None: four periods 2 pi sqrt(m/kappa) of the plate
     replicas: int = 4
     plate: dict = field(default_factory=lambda: dict(PLATE))
     stick_slip_V0: float = 0.1
@@ -166,6 +166,8 @@ def scene_parameters(study: Study, settings: dict, scene: str) -> MDParameters:
         V0, t_end = study.stick_slip_V0, study.stick_slip_t_end
     else:
         V0, t_end = study.sliding_V0, study.sliding_t_end
+        if t_end is None:
+            t_end = 4 * 2 * math.pi * math.sqrt(study.plate["m"] / study.plate["kappa"])
     return MDParameters(**study.plate, **settings, V0=V0, t_end=t_end)
 
 
