@@ -41,15 +41,16 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import asdict, replace
+from dataclasses import replace
 from pathlib import Path
 
 from stickslip.analysis import observables
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.analysis.equivalence import equivalence
+from stickslip.campaigns.backend import as_finished
 from stickslip.campaigns.ensemble import EnsembleSpec, run_ensemble
 from stickslip.orchestrate.decks import render_shear
-from stickslip.orchestrate.packing import ensure_packing, lmp_executable
+from stickslip.orchestrate.packing import ensure_packing, find_packing, lmp_executable
 from stickslip.orchestrate.parameters import MDParameters
 
 POINT = {"grains": 3000, "Lx": 100.0, "m": 20.0, "preload": 0.25, "V0": 0.01, "kappa": 2.7}
@@ -60,18 +61,8 @@ COMMITTED_SCENE = "V0=0.01 kappa=2.7"
 def prepared(ps: list[MDParameters], cache: Path) -> float:
     """Prepare the packings of ``ps`` side by side (one process each); the wall seconds."""
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="bench-answer-") as tmp:
-        procs = []
-        for i, p in enumerate(ps):
-            script = Path(tmp) / f"prepare{i}.py"
-            script.write_text(
-                "from stickslip.orchestrate.packing import ensure_packing\n"
-                "from stickslip.orchestrate.parameters import MDParameters\n"
-                f"ensure_packing(MDParameters(**{asdict(p)!r}), {str(cache)!r})\n"
-            )
-            procs.append(subprocess.Popen([sys.executable, str(script)]))
-        if any(proc.wait() != 0 for proc in procs):
-            raise RuntimeError("a packing preparation failed")
+    for _, future in as_finished(ensure_packing, [(p, cache) for p in ps], jobs=len(ps)):
+        future.result()
     return time.perf_counter() - start
 
 
@@ -82,7 +73,7 @@ def plain_side_by_side(ps: list[MDParameters], cache: Path, work: Path) -> float
     start = time.perf_counter()
     for i, p in enumerate(ps):
         deck = work / f"in.plain{i}"
-        restart = ensure_packing(p, cache).restart  # cached: found, not prepared
+        restart = find_packing(p, cache).restart  # prepared before
         deck.write_text(render_shear(p, str(restart), outputs="series"))
         command = [str(lmp_executable()), "-in", deck.name, "-log", f"log.plain{i}"]
         procs.append(subprocess.Popen([*command, "-screen", "none"], cwd=work))
@@ -155,7 +146,8 @@ def main(argv: list[str] | None = None) -> int:
         say(f"answer: {wall:.0f} s for {t_seed:g} time units per seed")
         plain = plain_side_by_side([replace(p, t_end=t_seed) for p in ours], cache, work)
         user = [replace(p, kn=USER_DECK["kn"], dt=USER_DECK["dt"]) for p in ours]
-        user_prep = prepared(user, cache) if user[0].kn != ours[0].kn else prep
+        shared = find_packing(user[0], cache) is not None  # the same packing as ours
+        user_prep = prep if shared else prepared(user, cache)
         t_long = args.plain_fraction * t_seed
         long = plain_side_by_side([replace(p, t_end=t_long) for p in user], cache, work)
         short = plain_side_by_side([replace(p, t_end=0.1 * t_long) for p in user], cache, work)
