@@ -28,9 +28,8 @@ re-sticks after its first slip, and, for one event that lasts to the end of the 
 "sliding" or "oscillating sliding": the latter when the plate velocity's relative
 fluctuation over the sliding window (its RMS deviation from its time mean, over the mean)
 exceeds ``oscillation_threshold`` (default ``OSCILLATION_THRESHOLD`` = 0.5, a sinusoid of
-amplitude 0.71 times its mean: swings that nearly stop the plate. Steady sliding fluctuates by
-~1e-6 in the PDE at the paper's noise, the MD slide at V0 = 1 of ``data/md`` by 0.15, the
-noise-sustained swings of a heavy plate on a fluid layer by ~1).
+amplitude 0.71 times its mean: swings that nearly stop the plate; docs/cli.md gives the
+measured fluctuations it separates).
 
 Statistics leave out the first ``skip`` events (default 1: the spring starts unloaded, so
 the first slip starts from a longer loading than the rest).
