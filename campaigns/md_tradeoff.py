@@ -66,7 +66,7 @@ from stickslip.analysis.agreement import window_statistics
 from stickslip.analysis.ensemble import pooled_statistics
 from stickslip.analysis.equivalence import slips_to_decide
 from stickslip.analysis.observables import STICK_SLIP, get, traded
-from stickslip.analysis.slips import slip_statistics
+from stickslip.analysis.slips import event_values, slip_statistics
 from stickslip.campaigns.backend import as_finished
 from stickslip.campaigns.md_answers import DEFAULT_TOLERANCES, knob_differences
 from stickslip.campaigns.tradeoff import SLIDING_OBSERVABLE, Resolution
@@ -447,9 +447,9 @@ def md_tradeoff(
     record holds the refused settings with the parameter check's messages, the runs that
     failed (their setting is left out of the rows, each series measured against its finest
     setting that ran) with their error, every run (settings, wall seconds, the wall seconds
-    its packing took to prepare and whether that happened now, regime, slips), the standard
-    error against the number of slips from the stick-slip run with the most slips, and the
-    seed scatter.
+    its packing took to prepare and whether that happened now, regime, slips and, for stick-
+    slip, each slip's values), the standard error against the number of slips from the
+    stick-slip run with the most slips, and the seed scatter.
     """
     accepted, refused = check_settings(study)
     for entry in refused:
@@ -480,6 +480,7 @@ def md_tradeoff(
         entry["regime"] = stats["regime"]
         if scene == "stick-slip":
             entry["slips"] = int(stats["n_slips"])
+            entry["events"] = event_values(run)  # the rule recomputed without the run files
         measured[key] = run
         record_runs.append(entry)
         announce(

@@ -20,7 +20,6 @@ from pathlib import Path
 from scipy import stats
 
 from stickslip.analysis.observables import traded
-from stickslip.analysis.slips import event_values
 from stickslip.analysis.tradeoff_plots import plot_observable
 from stickslip.campaigns.md_answers import (
     DEFAULT_TOLERANCES,
@@ -40,7 +39,7 @@ from stickslip.campaigns.md_tradeoff import (
 )
 from stickslip.campaigns.tradeoff import Resolution
 from stickslip.core.atomic import write_text_atomic
-from stickslip.core.runformat import git_commit, read_run
+from stickslip.core.runformat import git_commit
 from stickslip.core.tradetable import parse_settings, read_table, settings_text, write_table
 
 
@@ -170,9 +169,6 @@ def main(argv: list[str] | None = None) -> int:
         jobs=args.jobs,
         announce=say,
     )
-    for entry in record["runs"]:  # each slip's values: the rule recomputed without the runs
-        if entry["scene"] == "stick-slip":
-            entry["events"] = event_values(read_run(entry["file"]))
     record["provenance"] = {
         "command": " ".join(["python", "studies/md_tradeoff.py", *(argv or sys.argv[1:])]),
         "git_commit": git_commit(),
