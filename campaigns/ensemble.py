@@ -27,6 +27,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.campaigns.backend import as_finished
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import Run, RunFileError, read_run
@@ -172,3 +173,29 @@ def run_ensemble(
         f"{sum(ran)} segments run, {time.perf_counter() - start:.0f} s"
     )
     return {seed: member_runs(folder, seed, segments) for seed in spec.seeds}
+
+
+def extend_until_slips(
+    spec: EnsembleSpec,
+    folder: str | os.PathLike,
+    slips: int,
+    *,
+    max_rounds: int = 20,
+    jobs: int | None = None,
+    say: Callable[[str], None] = lambda text: None,
+) -> tuple[list[Run], int]:
+    """Extend the ensemble by one segment per member and round until its members together
+    hold ``slips`` complete slips after each member's first (the preloaded spring's jump),
+    or ``max_rounds`` rounds; returns each member's segments joined into one run and the
+    rounds. Resumable as :func:`run_ensemble`: a finished round costs a read."""
+    raise_problems(
+        [in_range("slips", slips, 1, 1_000_000), in_range("max_rounds", max_rounds, 1, 100_000)]
+    )
+    for rounds in range(1, max_rounds + 1):
+        members = run_ensemble(spec, folder, rounds, jobs=jobs, say=say)
+        runs = [join_segments(segments) for segments in members.values()]
+        found = pooled_statistics(runs)["slip_duration"]["n"]
+        say(f"{folder}: round {rounds}, {found} slips")
+        if found >= slips:
+            break
+    return runs, rounds

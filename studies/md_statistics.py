@@ -26,14 +26,14 @@ import sys
 import time
 from pathlib import Path
 
-from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.analysis.ensemble import pooled_statistics
 from stickslip.analysis.observables import CROSSCHECK, get
 from stickslip.analysis.slips import event_values
 from stickslip.campaigns.ensemble import (
     RECORD,
     EnsembleSpec,
     completed_segments,
-    run_ensemble,
+    extend_until_slips,
     segment_path,
 )
 from stickslip.continuum.parameters import ContinuumParameters
@@ -133,14 +133,10 @@ def main(argv: list[str] | None = None) -> int:
         spec = EnsembleSpec(settings, tuple(range(1, args.seeds + 1)), t_segment, args.cache)
         folder = scene_folder(args.runs, V0, kappa)
         start = time.perf_counter()
-        for rounds in range(1, args.max_rounds + 1):
-            members = run_ensemble(spec, folder, rounds, say=say)
-            runs = [join_segments(segments) for segments in members.values()]
-            pooled = pooled_statistics(runs)
-            slips = pooled["slip_duration"]["n"]
-            say(f"V0 = {V0:g}, kappa = {kappa:g}: round {rounds}, {slips} slips")
-            if slips >= args.slips:
-                break
+        runs, rounds = extend_until_slips(
+            spec, folder, args.slips, max_rounds=args.max_rounds, say=say
+        )
+        pooled = pooled_statistics(runs)
         events = events_per_seed(runs)
         results[f"V0={V0:g} kappa={kappa:g}"] = {
             "V0": V0,

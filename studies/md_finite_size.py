@@ -1,0 +1,100 @@
+"""MD slips against the system's length at the paper's depth: is the irregularity of the
+slips a finite-size effect?
+
+At kappa = 2.7, m = 20 and one pulling speed with well-separated slips (V0 = 0.03), the layer
+at the paper's depth (30 grains per unit length, 3000 grains at Lx = 100) is run at
+Lx = 50, 100, 200 and 400, each an ensemble of ``--seeds`` packings side by side extended one
+segment per round until the seeds together hold the length's slips (:data:`LENGTHS`: 100 at
+the shortest, 30 at the longest), at the MD's default knobs (dt = t_c/50, kn = 2e5: the
+finest of the trade study, which admits nothing cheaper for every statistic).
+Resumable: run the same command again and finished segments are read, stopped ones resumed.
+
+``OUT/finite_size.json`` gets, per length, the settings, each slip's values per seed, the
+pooled statistics, the rounds, the MD's wall time with the number of MD processes and the
+load on the cores while it ran; each finished length's complete segments go to
+``OUT/Lx<L>/`` (an ensemble folder).
+
+    python studies/md_finite_size.py --runs runs/md_finite_size --out data/md_finite_size
+    python studies/md_finite_size.py --length 50   # one length
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from md_statistics import below_threshold, events_per_seed, keep_segments
+
+from stickslip.analysis.ensemble import pooled_statistics
+from stickslip.campaigns.ensemble import EnsembleSpec, extend_until_slips, ranks_per_member
+from stickslip.core.atomic import write_text_atomic
+from stickslip.core.runformat import git_commit
+
+V0, KAPPA, M, PRELOAD = 0.03, 2.7, 20.0, 0.25
+GRAINS_PER_LENGTH = 30.0
+"""The paper's depth: 3000 grains at Lx = 100 [grains per d_p of the box's length]."""
+LENGTHS = {50.0: 100, 100.0: 60, 200.0: 40, 400.0: 30}
+"""Lx [d_p] and the least slips (after each seed's first) the seeds of that length hold."""
+T_SEGMENT = 200.0
+"""One segment [sqrt(d_p/g)]: several periods at V0 = 0.03 (27 at Lx = 100)."""
+
+
+def settings(Lx: float) -> dict:
+    """The MD settings at length ``Lx`` (MDParameters fields but seed and t_end)."""
+    grains = int(round(GRAINS_PER_LENGTH * Lx))
+    return {"grains": grains, "Lx": Lx, "m": M, "kappa": KAPPA, "V0": V0, "preload": PRELOAD}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=Path("runs") / "md_finite_size")
+    parser.add_argument("--out", type=Path, default=Path("data") / "md_finite_size")
+    parser.add_argument("--seeds", type=int, default=2, help="packings per length")
+    parser.add_argument("--length", type=float, action="append", help="only this Lx (repeat)")
+    parser.add_argument("--max-rounds", type=int, default=40)
+    parser.add_argument("--cache", default=None, help="packing cache")
+    args = parser.parse_args(argv)
+    lengths = {L: LENGTHS[L] for L in (args.length or LENGTHS)}
+    say = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
+    record_path = args.out / "finite_size.json"
+    results = json.loads(record_path.read_text())["lengths"] if record_path.exists() else {}
+    seeds = tuple(range(1, args.seeds + 1))
+    for Lx, slips in lengths.items():
+        spec = EnsembleSpec(settings(Lx), seeds, T_SEGMENT, args.cache)
+        folder = args.runs / f"Lx{Lx:g}"
+        start, load_before = time.perf_counter(), os.getloadavg()[0]
+        runs, rounds = extend_until_slips(spec, folder, slips, max_rounds=args.max_rounds, say=say)
+        events = events_per_seed(runs)
+        results[f"Lx={Lx:g}"] = {
+            "Lx": Lx,
+            "settings": spec.record["settings"],
+            "seeds": list(seeds),
+            "t_segment": T_SEGMENT,
+            "rounds": rounds,
+            "simulated_time_per_seed": rounds * T_SEGMENT,
+            "dt": runs[0].parameters["dt"],
+            "statistics": pooled_statistics(runs),
+            "events": events,
+            "below_m_delta_star_over_kappa": below_threshold(events, KAPPA),
+            "md_wall_s": sum(run.wall_time_s for run in runs),
+            "wall_s_this_call": time.perf_counter() - start,
+            "md_processes": len(seeds) * ranks_per_member(len(seeds)),
+            "load_average_1min": [load_before, os.getloadavg()[0]],
+            "kept": folder.name,
+        }
+        keep_segments(folder, seeds, args.out / folder.name)
+        record = {
+            "command": " ".join(["python", "studies/md_finite_size.py", *(argv or sys.argv[1:])]),
+            "git_commit": git_commit(),
+            "lengths": results,
+        }
+        write_text_atomic(record_path, json.dumps(record, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
