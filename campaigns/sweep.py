@@ -5,8 +5,9 @@ decreasing), the points are run in order and each starts from the final state of
 before, so that a coexistence window shows as two branches. The first point of an up chain
 starts from rest (stuck, spring unloaded); the first of a down chain starts from steady
 sliding where the model has such a state (else from rest). Chains are independent and run
-in parallel: by default over the machine's cores in a process pool, or as tasks on a Dask
-cluster (:mod:`stickslip.campaigns.sweep_dask`, ``--scheduler``).
+in parallel through the campaigns' backend (:func:`stickslip.campaigns.backend.run_chains`):
+by default over the machine's cores in a process pool, each point shown as it finishes, or
+as tasks on a Dask cluster (:mod:`stickslip.campaigns.sweep_dask`, ``--scheduler``).
 
 Every point is keyed by a hash of what determines it (model, physics, noise, run length,
 numerics, and the key of the point it continues from) and written to ``DIR/points/KEY.h5``
@@ -30,12 +31,9 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 import os
-import queue
 import sys
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -45,8 +43,7 @@ from stickslip.analysis import load_run
 from stickslip.analysis.observables import get
 from stickslip.analysis.slips import slip_statistics
 from stickslip.campaigns import registry
-from stickslip.campaigns.backend import check_backend
-from stickslip.campaigns.sweep_dask import connect, run_on_cluster
+from stickslip.campaigns.backend import run_chains
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.core.keys import content_key
 from stickslip.core.paper import NOISE_RATE
@@ -270,30 +267,6 @@ def run_point(
     return PointResult(row, key, _next_state(spec, run, path), reused)
 
 
-def run_chain(
-    spec: SweepSpec, folder: str, kappa: float, direction: str, values: list[float], on_point=None
-) -> list[dict]:
-    """Run (or reuse) the points of one chain in order; returns their table rows.
-
-    ``on_point(row, reused)`` is called after each point.
-    """
-    rows = []
-    previous = None
-    for index, V0 in enumerate(values):
-        previous = run_point(spec, folder, kappa, direction, index, V0, previous)
-        rows.append(previous.row)
-        if on_point is not None:
-            on_point(previous.row, previous.reused)
-    return rows
-
-
-def _chain_task(args):
-    spec, folder, kappa, direction, values, finished = args
-    return run_chain(
-        spec, folder, kappa, direction, values, lambda row, reused: finished.put((row, reused))
-    )
-
-
 def run_sweep(
     spec: SweepSpec,
     folder: str | os.PathLike,
@@ -302,24 +275,40 @@ def run_sweep(
     scheduler: str | None = None,
     workers: int | None = None,
 ) -> list[dict]:
-    """Run a sweep into ``folder`` (resuming what is there); returns and writes the table.
+    """Run a sweep into ``folder`` (resuming what is there); returns and writes the table
+    (the rows chain by chain, each chain's in its order).
 
-    Backends: without ``scheduler``, chains run in a local process pool of ``jobs``
-    processes (default: the cores). With ``scheduler`` the points run as tasks on a Dask
-    cluster (:mod:`stickslip.campaigns.sweep_dask`): ``"local"`` starts one with ``workers``
+    The chains go through :func:`stickslip.campaigns.backend.run_chains`, each point a
+    :func:`run_point` continuing from the one before. Without ``scheduler`` they run in a
+    local process pool of ``jobs`` processes (default: the cores), one chain per process.
+    With ``scheduler`` the points run as tasks on a Dask cluster
+    (:mod:`stickslip.campaigns.sweep_dask`): ``"local"`` starts one with ``workers``
     processes on this machine, anything else is the address of a running scheduler whose
     workers see ``folder`` at the same path. Either way the table is written here only.
     """
-    check_backend(jobs, scheduler, workers)
     folder = Path(folder).resolve()
     shown = _PointProgress(spec, progress)
-    if scheduler is None:
+    chains = spec.chains()
+    work = [
+        [(spec, str(folder), kappa, direction, index, V0) for index, V0 in enumerate(values)]
+        for kappa, direction, values in chains
+    ]
+
+    def opened(where: str | None) -> None:
         _prepare(spec, folder)
-        rows = _run_in_pool(spec, folder, jobs, shown)
-    else:
-        with connect(scheduler, workers) as client:
-            _prepare(spec, folder)
-            rows = run_on_cluster(client, spec, folder, run_point, shown, say=shown.say)
+        if where is not None:
+            shown.say(f"{shown.total} points in {len(chains)} chains {where}")
+
+    points = run_chains(
+        run_point,
+        work,
+        jobs=jobs,
+        scheduler=scheduler,
+        workers=workers,
+        on_link=lambda chain, link, point: shown(point.row, point.reused),
+        on_open=opened,
+    )
+    rows = [point.row for chain in points for point in chain]
     write_table(rows, folder / "sweep.csv")
     remove_temporaries(folder / "points")  # left by writers killed mid-write; none runs now
     return rows
@@ -328,39 +317,6 @@ def run_sweep(
 def _prepare(spec: SweepSpec, folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "sweep.json").write_text(json.dumps(asdict(spec), indent=2))
-
-
-def _run_in_pool(spec: SweepSpec, folder: Path, jobs: int | None, shown) -> list[dict]:
-    """The chains in a local process pool (serially for one job); returns the rows."""
-    chains = spec.chains()
-    jobs = min(jobs or os.cpu_count() or 1, len(chains))
-    rows: list[dict] = []
-    if jobs == 1:
-        for kappa, direction, values in chains:
-            rows += run_chain(spec, str(folder), kappa, direction, values, shown)
-        return rows
-    with multiprocessing.Manager() as manager, ProcessPoolExecutor(max_workers=jobs) as pool:
-        finished = manager.Queue()  # each point as the workers finish it, for the progress
-        futures = [
-            pool.submit(_chain_task, (spec, str(folder), k, d, v, finished)) for k, d, v in chains
-        ]
-        pending = set(futures)
-        while pending:
-            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-            _show_finished(finished, shown)
-            for future in done:
-                rows += future.result()
-        _show_finished(finished, shown)
-    return rows
-
-
-def _show_finished(finished, shown) -> None:
-    while True:
-        try:
-            row, reused = finished.get_nowait()
-        except queue.Empty:
-            return
-        shown(row, reused)
 
 
 class _PointProgress:

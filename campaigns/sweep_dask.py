@@ -1,13 +1,16 @@
-"""V0 sweeps on a Dask distributed cluster (``stickslip sweep --scheduler``).
+"""V0 sweeps on a Dask distributed cluster (``stickslip sweep --scheduler``), and the
+connection to one (:func:`connect`) through which the campaigns' backend
+(:mod:`stickslip.campaigns.backend`) reaches every cluster.
 
-Every point of a sweep is one task; each point's task depends on the task of the point
-before it in its chain, whose result (:class:`stickslip.campaigns.sweep.PointResult`: the table
-row, the point's key and its final state, a few numbers) is all that travels between
-workers. Points of one chain thus run in order, chains run side by side, and a worker lost
-mid-sweep costs only the point it was running: the scheduler runs that point again
-elsewhere, and a finished point whose result was lost with the worker is recomputed by
-reading its run file, never by running the model again (:func:`stickslip.campaigns.sweep.run_point`
-reuses any complete ``points/KEY.h5``).
+Every point of a sweep is one task (:func:`stickslip.campaigns.backend.run_chains`); each
+point's task depends on the task of the point before it in its chain, whose result
+(:class:`stickslip.campaigns.sweep.PointResult`: the table row, the point's key and its
+final state, a few numbers) is all that travels between workers. Points of one chain thus
+run in order, chains run side by side, and a worker lost mid-sweep costs only the point it
+was running: the scheduler runs that point again elsewhere, and a finished point whose
+result was lost with the worker is recomputed by reading its run file, never by running
+the model again (:func:`stickslip.campaigns.sweep.run_point` reuses any complete
+``points/KEY.h5``).
 
 What goes where: the client sends the sweep's specification and each point's place in its
 chain; workers run the model and write ``DIR/points/KEY.h5`` atomically themselves, so
@@ -17,11 +20,8 @@ to the client, which alone writes ``DIR/sweep.csv``.
 
 from __future__ import annotations
 
-import importlib.util
-import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 
 from stickslip.core.validation import ParameterError
 
@@ -66,52 +66,3 @@ def connect(scheduler: str, workers: int | None = None) -> Iterator:
         ) from None
     with client:
         yield client
-
-
-def run_on_cluster(
-    client,
-    spec,
-    folder: str | Path,
-    run_point: Callable,
-    on_point: Callable[[dict, bool], None],
-    say: Callable[[str], None] = lambda text: None,
-) -> list[dict]:
-    """Run every point of ``spec`` (a :class:`stickslip.campaigns.sweep.SweepSpec`) as a task
-    of ``client``'s cluster, each ``run_point(spec, folder, kappa, direction, index, V0,
-    previous)``; returns the rows.
-
-    ``folder`` (absolute: workers may start elsewhere) gets the points' run files.
-    ``on_point(row, reused)`` is called here as each point finishes.
-    """
-    from distributed import as_completed
-
-    folder = str(Path(folder).resolve())
-    chains = spec.chains()
-    tag = uuid.uuid4().hex[:8]
-    futures = []
-    for kappa, direction, values in chains:
-        previous = None
-        for index, V0 in enumerate(values):
-            previous = client.submit(
-                run_point,
-                spec,
-                folder,
-                kappa,
-                direction,
-                index,
-                V0,
-                previous,
-                key=f"sweep-{tag}-kappa{kappa:g}-{direction}-{index}",
-            )
-            futures.append(previous)
-    n_workers = len(client.nthreads())
-    where = f"{n_workers} workers" if n_workers else "no workers yet: the tasks wait for some"
-    dashboard = f", dashboard {client.dashboard_link}" if importlib.util.find_spec("bokeh") else ""
-    address = client.scheduler.address
-    say(f"{len(futures)} points in {len(chains)} chains on {address} ({where}{dashboard})")
-    rows = []
-    for future in as_completed(futures):
-        result = future.result()
-        rows.append(result.row)
-        on_point(result.row, result.reused)
-    return rows

@@ -23,7 +23,9 @@ The reference of each observable is the Richardson extrapolation dy -> 0 (second
 the two finest grids; the time error left at rtol 1e-6 is the difference to rtol 1e-5,
 stated in ``reference_from``. Costs, measured in the same run: wall seconds per simulated
 time unit for the stick-slip answers, wall seconds to the answer for steady sliding (a
-state: a direct solve, or a run to steady state).
+state: a direct solve, or a run to steady state). The runs go one at a time unless ``jobs``
+asks for more at once (:func:`continuum_tradeoff`, ``stickslip tradeoff --jobs``), which
+inflates every cost by the sharing of the cores.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from dataclasses import dataclass, field
 from stickslip.analysis import observables
 from stickslip.analysis.slips import slip_statistics
 from stickslip.campaigns import registry
+from stickslip.campaigns.backend import as_finished
 from stickslip.continuum.order_parameter import DEFAULT_DY
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.core.paper import NOISE_RATE
@@ -197,30 +200,83 @@ def _row(scene, res: Resolution, observable, value, reference, source, wall, t_s
     }
 
 
+@dataclass(frozen=True)
+class _Run:
+    """One run of the study, as it travels to a worker process: ``measure(resolution, p,
+    *more)``, :func:`run_stick_slip` or :func:`sliding_stress`, whose result holds the wall
+    seconds second."""
+
+    measure: Callable[..., tuple]
+    resolution: Resolution
+    p: ContinuumParameters
+    more: tuple
+
+
+def _measured(run: _Run) -> tuple:
+    """The run's measurement (in a worker process, or here for one job)."""
+    return run.measure(run.resolution, run.p, *run.more)
+
+
+def _scene(kind: str, p: ContinuumParameters) -> str:
+    """The scene's name in the table, e.g. ``stick-slip V0=0.01 kappa=2.7``."""
+    return f"{kind} V0={p.V0:g} kappa={p.kappa:g}"
+
+
+_SHOWN = {run_stick_slip: ("stick-slip", 2), sliding_stress: ("sliding", 3)}
+"""The scene kind of each measurement, and the decimals of its wall seconds as announced."""
+
+
 def continuum_tradeoff(
-    study: Study = Study(), announce: Callable[[str], None] = lambda text: None
+    study: Study = Study(), announce: Callable[[str], None] = lambda text: None, *, jobs: int = 1
 ) -> list[dict]:
-    """Run the study; the rows of the trade table (:mod:`stickslip.core.tradetable`)."""
-    t_end = stick_slip_t_end(STICK_SLIP)
-    rows = _stick_slip_rows(STICK_SLIP, t_end, study.stick_slip_runs(), announce)
-    for V0, kappa in study.other_scenes:
-        p = STICK_SLIP.replace(V0=V0, kappa=kappa)
-        rows += _stick_slip_rows(p, stick_slip_t_end(p), study.other_scene_runs(), announce)
-    return rows + _sliding_rows(study, announce)
+    """Run the study; the rows of the trade table (:mod:`stickslip.core.tradetable`), in the
+    same order whatever the order the runs finish in.
+
+    ``jobs`` runs go at once (:func:`stickslip.campaigns.backend.as_finished`); their wall
+    seconds, the costs, are then measured with that many runs sharing the cores (default
+    1: one at a time, each run's wall seconds its own)."""
+    stick_slip = [(p, stick_slip_t_end(p), series) for p, series in _stick_slip_scenes(study)]
+    sliding = _sliding_runs(study)
+    runs = [
+        _Run(run_stick_slip, res, p, (NOISE, t_end))
+        for p, t_end, series in stick_slip
+        for res in series
+    ]
+    runs += [_Run(sliding_stress, res, SLIDING, (study.sliding_t_end,)) for res in sliding]
+    results = iter(_measure(runs, announce, jobs))
+    rows = []
+    for p, t_end, series in stick_slip:
+        rows += _stick_slip_rows(p, t_end, [(res, *next(results)) for res in series])
+    return rows + _sliding_rows(SLIDING, [(res, *next(results)) for res in sliding])
+
+
+def _stick_slip_scenes(study: Study) -> list[tuple[ContinuumParameters, list[Resolution]]]:
+    """The stick-slip scenes with their runs: the paper's with the study's series, then the
+    further scenes with theirs."""
+    further = [STICK_SLIP.replace(V0=V0, kappa=kappa) for V0, kappa in study.other_scenes]
+    return [(STICK_SLIP, study.stick_slip_runs())] + [
+        (p, study.other_scene_runs()) for p in further
+    ]
+
+
+def _measure(runs: list[_Run], announce: Callable[[str], None], jobs: int) -> list[tuple]:
+    """The result of each run, in the order given; each announced as it finishes."""
+    results: list[tuple] = [()] * len(runs)
+    for i, future in as_finished(_measured, [(run,) for run in runs], jobs=jobs):
+        results[i] = future.result()
+        run = runs[i]
+        kind, decimals = _SHOWN[run.measure]
+        settings = settings_text(run.resolution.settings)
+        wall = results[i][1]
+        announce(f"{_scene(kind, run.p)}: {run.resolution.model} {settings}: {wall:.{decimals}f} s")
+    return results
 
 
 def _stick_slip_rows(
-    p: ContinuumParameters,
-    t_end: float,
-    runs: list[Resolution],
-    announce: Callable[[str], None],
+    p: ContinuumParameters, t_end: float, results: list[tuple[Resolution, dict, float]]
 ) -> list[dict]:
-    scene = f"stick-slip V0={p.V0:g} kappa={p.kappa:g}"
-    results = []
-    for res in runs:
-        answers, wall = run_stick_slip(res, p, NOISE, t_end)
-        announce(f"{scene}: {res.model} {settings_text(res.settings)}: {wall:.2f} s")
-        results.append((res, answers, wall))
+    """The rows of a stick-slip scene from its runs' (resolution, answers, wall s)."""
+    scene = _scene("stick-slip", p)
     # the reference: Richardson in dy at the finest time control
     dy_series = [(r, a) for r, a, _ in results if r.knob == "dy"]  # the study's grid series
     by_dy = {r.knob_value: a for r, a in dy_series}
@@ -247,19 +303,21 @@ def _stick_slip_rows(
     return rows
 
 
-def _sliding_rows(study: Study, announce: Callable[[str], None]) -> list[dict]:
-    p = SLIDING
-    scene = f"sliding V0={p.V0:g} kappa={p.kappa:g}"
+def _sliding_runs(study: Study) -> list[Resolution]:
+    """The steady-sliding runs: the direct solver's grids, the reduced model's closed form
+    and a PDE run to steady state."""
     runs = [Resolution("sliding", "dy", dy, {"dy": dy}) for dy in study.sliding_dy]
-    runs += [
+    return runs + [
         Resolution("reduced", "closed form", 0.0, {}),
         Resolution("pde", "run to steady state", DEFAULT_DY, {"dy": DEFAULT_DY, "rtol": 1e-5}),
     ]
-    results = []
-    for res in runs:
-        value, wall, t_span = sliding_stress(res, p, study.sliding_t_end)
-        announce(f"{scene}: {res.model} {settings_text(res.settings)}: {wall:.3f} s")
-        results.append((res, value, wall, t_span))
+
+
+def _sliding_rows(
+    p: ContinuumParameters, results: list[tuple[Resolution, float, float, float]]
+) -> list[dict]:
+    """The rows of the sliding scene from its runs' (resolution, value, wall s, t_span)."""
+    scene = _scene("sliding", p)
     by_dy = {r.knob_value: v for r, v, _, _ in results if r.knob == "dy"}  # the direct solver's
     fine, coarse = sorted(by_dy)[:2]
     reference = richardson(by_dy[fine], by_dy[coarse], coarse / fine)

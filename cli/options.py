@@ -49,16 +49,20 @@ def add_physics(parser: argparse.ArgumentParser, leave_out: tuple[str, ...] = ()
     add_params(group)
 
 
-def add_backend(parser: argparse.ArgumentParser, what: str, cluster: bool = True) -> None:
+def add_backend(
+    parser: argparse.ArgumentParser, what: str, cluster: bool = True, jobs: int | None = None
+) -> None:
     """Where a campaign's runs go (:mod:`stickslip.campaigns.backend`): ``--jobs`` of the
-    local process pool, and (``cluster``) ``--scheduler``, ``--workers`` of a Dask cluster;
-    ``what`` names what runs at once (chains, runs, seeds)."""
+    local process pool (default ``jobs``, None: the cores), and (``cluster``)
+    ``--scheduler``, ``--workers`` of a Dask cluster; ``what`` names what runs at once
+    (chains, runs, seeds)."""
     group = parser.add_argument_group(
         "where the runs go (default: a local process pool; a Dask cluster spreads them over "
         "machines)"
     )
+    default = "the cores" if jobs is None else str(jobs)
     group.add_argument(
-        "--jobs", type=int, default=None, help=f"process pool: {what} at once (default: the cores)"
+        "--jobs", type=int, default=jobs, help=f"process pool: {what} at once (default: {default})"
     )
     if not cluster:
         return

@@ -8,7 +8,15 @@ import numpy as np
 import pytest
 
 from stickslip.campaigns.scenes import answer, choose, load_table, read_scene
-from stickslip.campaigns.tradeoff import NOISE, STICK_SLIP, Resolution, richardson, run_stick_slip
+from stickslip.campaigns.tradeoff import (
+    NOISE,
+    QUICK,
+    STICK_SLIP,
+    Resolution,
+    continuum_tradeoff,
+    richardson,
+    run_stick_slip,
+)
 from stickslip.cli import main
 from stickslip.core.tradetable import read_table
 from stickslip.core.validation import ParameterError
@@ -35,6 +43,19 @@ def test_quick_study_writes_table_and_plots(tmp_path, capsys):
         richardson(period[0.2]["value"], period[0.4]["value"], 2.0), rel=1e-12
     )
     assert "Pareto front" in capsys.readouterr().out
+
+
+def test_runs_side_by_side_give_the_same_rows_in_the_same_order(tmp_path, capsys):
+    """Two runs at a time (finishing in any order) give the serial study's rows, in its
+    order; only the timings differ. --jobs reaches the study from the command line."""
+    serial, parallel = continuum_tradeoff(QUICK), continuum_tradeoff(QUICK, jobs=2)
+    assert [_untimed(row) for row in parallel] == [_untimed(row) for row in serial]
+    assert main(["tradeoff", "--quick", "--jobs", "0", "--out", str(tmp_path)]) == 2
+    assert "jobs = 0 is outside the valid range [1, 4096]" in capsys.readouterr().err
+
+
+def _untimed(row: dict) -> dict:
+    return {k: v for k, v in row.items() if k not in ("wall_s", "cost")}
 
 
 def _scene_file(tmp_path, text):
