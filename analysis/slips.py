@@ -57,6 +57,10 @@ from stickslip.core.validation import non_negative, one_of, positive, raise_prob
 METHODS = ("velocity", "force")
 REGIMES = ("stuck", "stick-slip", "sliding", "oscillating sliding")
 SLIDING_REGIMES = ("sliding", "oscillating sliding")
+SURFACE_DEPTH = 1.0
+"""Depth [d_p] of the near-surface layer whose rho the slip precursor follows: the MD's top
+depth bin at its default ``bin_width``, over which a continuum run's grid is averaged, so
+that the precursor means the same in both (:func:`surface_rho`)."""
 """The regimes of a plate that never re-sticks after its first slip."""
 MERGE_GAP_PERIODS = 0.01
 """Default chatter gap as a fraction of the spring period 2 pi sqrt(m/kappa)."""
@@ -91,8 +95,9 @@ class SlipEvent:
         Largest rise of the plate above its height at onset during the slip (MD runs, which
         record ``plate_height``; nan otherwise).
     precursor_lead : float
-        How long before onset the near-surface rho (top profile row) left its stuck value
-        by more than ``precursor_drop`` for good (nan without profiles; 0 if it did not).
+        How long before onset the near-surface rho (the top :data:`SURFACE_DEPTH` of the
+        layer, :func:`surface_rho`) left its stuck value by more than ``precursor_drop`` for
+        good (nan without profiles; 0 if it did not).
     """
 
     onset: float
@@ -143,18 +148,37 @@ def _crossing(t: np.ndarray, v: np.ndarray, i: int, level: float) -> float:
     return float(t[i - 1] + min(max(f, 0.0), 1.0) * (t[i] - t[i - 1]))
 
 
-def precursor_lead(run: Run, onset: float, since: float, drop: float) -> float:
-    """Time before ``onset`` at which the top profile row of rho left its stuck value.
-
-    The stuck value is the median of rho at the plate over the first half of the stick
-    [since, onset]; the lead time runs from the last profile before onset at which rho was
-    still within ``drop`` of it.
-    """
+def surface_rho(run: Run, depth: float = SURFACE_DEPTH) -> np.ndarray | None:
+    """rho of the top ``depth`` of the layer at each profile (None without profiles): the
+    mean of an MD run's depth bins within it (at least the top one), the trapezoid mean of a
+    continuum run's grid rows over it (its top row where the grid has one row there)."""
     prof = run.profiles
     if prof is None:
-        return math.nan
-    inside = (prof.t >= since) & (prof.t <= onset)
-    t, rho = prof.t[inside], prof.rho[inside, 0].astype(float)
+        return None
+    rho = prof.rho.astype(float)
+    if "bin_width" in run.parameters:
+        rows = max(1, int(round(depth / float(run.parameters["bin_width"]))))
+        return rho[:, :rows].mean(axis=1)
+    below = -np.asarray(prof.y, dtype=float)  # depth under the plate, from 0 down
+    inside = below <= depth * (1.0 + 1e-9)
+    if inside.sum() < 2:
+        return rho[:, 0]
+    span = below[inside][-1] - below[inside][0]
+    return np.trapezoid(rho[:, inside], below[inside], axis=1) / span
+
+
+def precursor_lead(
+    t: np.ndarray, surface: np.ndarray, onset: float, since: float, drop: float
+) -> float:
+    """Time before ``onset`` at which the near-surface rho (``surface`` at the profile times
+    ``t``, :func:`surface_rho`) left its stuck value.
+
+    The stuck value is the median of it over the first half of the stick [since, onset];
+    the lead time runs from the last profile before onset at which it was still within
+    ``drop`` of that.
+    """
+    inside = (t >= since) & (t <= onset)
+    t, rho = t[inside], surface[inside]
     if t.size < 4:
         return math.nan
     stuck = float(np.median(rho[t <= 0.5 * (since + onset)]))
@@ -224,6 +248,7 @@ def detect_slips(
     if v_off > v_on:
         raise_problems([f"v_off = {v_off!r} is above v_on = {v_on!r}; valid range (0, v_on]"])
     intervals, velocity = _intervals(run, method, v_on, v_off, smooth_window, force_drop)
+    surface = surface_rho(run)
     if velocity is not None:
         onsets = [_crossing(s.t, velocity, start, v_on) for start, _ in intervals]
         ends = [math.nan if b is None else _crossing(s.t, velocity, b, v_off) for _, b in intervals]
@@ -272,7 +297,11 @@ def detect_slips(
                 force_drop=at_onset["F"] - at_end["F"],
                 recurrence=math.nan if previous is None else onset - previous.onset,
                 dilation=dilation,
-                precursor_lead=precursor_lead(run, onset, since, precursor_drop),
+                precursor_lead=(
+                    math.nan
+                    if surface is None
+                    else precursor_lead(run.profiles.t, surface, onset, since, precursor_drop)
+                ),
             )
         )
     return events

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -50,13 +50,21 @@ from stickslip.core.validation import ParameterError
 
 OBSERVABLES = CROSSCHECK
 """The statistics of the table, in its order (:mod:`stickslip.analysis.observables`)."""
-CALIBRATED_MODELS = ("pde", "reduced", "pde-roots")
+CALIBRATED_MODELS = ("pde", "reduced", "pde-roots", "pde-saddle-node")
 """The models run with each calibration, as columns "MODEL (LABEL)"; a model whose settings
 a calibration holds (the roots variant's fluid branch and edges, derived quantities of the
 file) runs with them, drawn from their errors with the constants; one whose settings it does
-not hold (other than Eq. 2's own PDE and reduced model) has no column."""
-EQ2_MODELS = ("pde", "reduced")
-"""The models of Eq. 2's own form, which every calibration runs."""
+not hold (other than those of :data:`EQ2_MODELS`) has no column."""
+EQ2_MODELS = ("pde", "reduced", "pde-saddle-node")
+"""The models whose constants are Eq. 2's, which every calibration runs: its own form, its
+reduction (Eq. 9) and the footnote's saddle-node variant (Eq. 2 plus beta w, whose fluid root
+is Eq. 2's)."""
+PAPER_MODELS = ("pde", "pde-saddle-node")
+"""The models also run at the paper's constants, as columns "MODEL (paper)": Eqs. 1-6 and
+the footnote's variant of them."""
+CONSTANTS_GATE = "pde"
+"""The model whose gate is the constants' own (steady sliding of Eqs. 1-6): a column whose
+model has no gate of its own is labelled by it."""
 DRAWS = 30
 """Continuum runs per model column (constants and noise seed drawn for each)."""
 
@@ -83,7 +91,7 @@ def md_estimates(folder: Path) -> dict[str, Estimate]:
     return _estimates(md_runs(folder))
 
 
-def _estimates(runs) -> dict[str, Estimate]:
+def _estimates(runs, observables: Sequence[str] = OBSERVABLES) -> dict[str, Estimate]:
     from stickslip.analysis.slips import slip_statistics
 
     pooled = pooled_statistics(runs)
@@ -95,7 +103,7 @@ def _estimates(runs) -> dict[str, Estimate]:
             pooled[get(name).key]["n"],
             "/".join(regimes),
         )
-        for name in OBSERVABLES
+        for name in observables
     }
 
 
@@ -126,9 +134,11 @@ def model_estimates(
     seed: int = 0,
     settings: dict | None = None,
     noise_rate: float = NOISE_RATE,
+    observables: Sequence[str] = OBSERVABLES,
 ) -> dict[str, Estimate]:
-    """A continuum model's statistics over ``slips`` slips after the first (from rest, the
-    noise at ``noise_rate`` drawn with ``seed``; the model's ``settings`` over its defaults).
+    """A continuum model's ``observables`` over ``slips`` slips after the first (from rest,
+    the noise at ``noise_rate`` drawn with ``seed``; the model's ``settings`` over its
+    defaults).
 
     The run lasts :func:`stick_slip_t_end` for ``2 slips`` (its period estimate, from the
     paper's constants, runs short at large V0); where that held fewer than ``slips + 1``
@@ -145,13 +155,13 @@ def model_estimates(
             )
         except ParameterError as err:  # a draw the model refuses: its regime says why
             why = "refused: " + "; ".join(err.problems)
-            return {name: Estimate(math.nan, math.nan, 0, why) for name in OBSERVABLES}
+            return {name: Estimate(math.nan, math.nan, 0, why) for name in observables}
         except StepFailure as err:  # a draw the solver cannot integrate: the same
             why = f"failed: {err}"
-            return {name: Estimate(math.nan, math.nan, 0, why) for name in OBSERVABLES}
+            return {name: Estimate(math.nan, math.nan, 0, why) for name in observables}
         events = detect_slips(run)
         if len(events) > slips or t_end >= max_t_end:
-            return _estimates([run])
+            return _estimates([run], observables)
         first = events[0].onset if events else t_end
         onsets = [e.onset for e in events]
         period = (onsets[-1] - onsets[0]) / (len(onsets) - 1) if len(onsets) > 1 else first
@@ -189,24 +199,33 @@ def md_sliding_threshold(sweep_folder: Path, kappa: float = 2.7) -> dict | None:
     return out
 
 
-def column_names(calibrations: Mapping | None) -> list[str]:
-    """The table's columns: the MD, the PDE with the paper's constants, then per calibration
-    label each of :data:`CALIBRATED_MODELS` it runs."""
-    names = ["md", "pde (paper)"]
+def column_names(
+    calibrations: Mapping | None, models: Sequence[str] = CALIBRATED_MODELS
+) -> list[str]:
+    """The table's columns: the MD, each of ``models`` in :data:`PAPER_MODELS` with the
+    paper's constants, then per calibration label each of ``models`` it runs."""
+    names = ["md", *(f"{model} (paper)" for model in paper_models(models))]
     for label, calibration in (calibrations or {}).items():
         names += [
             column_label(model, label, calibration)
-            for model in CALIBRATED_MODELS
+            for model in models
             if model in EQ2_MODELS or settings_draws(calibration, model, 0) is not None
         ]
     return names
 
 
+def paper_models(models: Sequence[str]) -> list[str]:
+    """Those of ``models`` run at the paper's constants (:data:`PAPER_MODELS`)."""
+    return [model for model in models if model in PAPER_MODELS]
+
+
 def column_label(model: str, label: str, calibration) -> str:
     """ "MODEL (LABEL)", with ", gate failed" where the calibration's gate of that model
-    failed (every table that shows the column says so)."""
+    failed, or for a model without a gate of its own the constants' gate
+    (:data:`CONSTANTS_GATE`): every table that shows the column says so."""
     gates = calibration.gates if isinstance(calibration, Calibration) else {}
-    failed = model in gates and not gates[model].passed
+    gate = gates.get(model, gates.get(CONSTANTS_GATE))
+    failed = gate is not None and not gate.passed
     return f"{model} ({label}{', gate failed' if failed else ''})"
 
 
@@ -267,6 +286,7 @@ def crosscheck(
     md_folders: Mapping[tuple[float, float], Path],
     calibrations: Mapping[str, Calibration | Mapping[str, float]] | None = None,
     *,
+    models: Sequence[str] = CALIBRATED_MODELS,
     slips: int = 8,
     draws: int = 0,
     fitted_noise: bool = False,
@@ -275,18 +295,18 @@ def crosscheck(
     store: Path | None = None,
     say: Callable[[str], None] = lambda text: None,
 ) -> tuple[list[dict], list[dict]]:
-    """The table's rows, one per (scene, observable), every column's estimate (with the
-    model's regime) and each model's z against the MD; and the joint tests, one per scene and
-    model column (:func:`stickslip.analysis.joint.joint_test`). ``calibrations`` maps a label
-    to a calibration (a file's, with its covariance, or a plain mapping of constants), each
-    giving the columns "pde (LABEL)" and "reduced (LABEL)"; without it only the paper's PDE is
-    set against the MD. Each model column is ``draws`` runs (module docstring; 0: one run at
-    the constants), at the paper's noise rate, or with ``fitted_noise`` at each calibration's
-    fitted one (:func:`noise_draws`). The continuum runs go ``jobs`` at a time in worker
-    processes; the table is the same for any ``jobs``. With a ``store`` folder each run's
-    estimates are kept there under a key of everything that determines them (model,
-    physics, settings, noise and its seed, ``slips``, ``max_t_end``) and reused when asked
-    again."""
+    """The table's rows, one per (scene, observable), every column's estimate (with the model's
+    regime) and each model's z against the MD; and the joint tests, one per scene and model
+    column (:func:`stickslip.analysis.joint.joint_test`). ``calibrations`` maps a label to a
+    calibration (a file's, with its covariance, or a plain mapping of constants), each
+    giving a column "MODEL (LABEL)" for each of ``models`` it runs (:func:`column_names`);
+    without it only the paper's constants are set against the MD. Each model column is
+    ``draws`` runs (module docstring; 0: one run at the constants), at the paper's noise
+    rate, or with ``fitted_noise`` at each calibration's fitted one (:func:`noise_draws`).
+    The continuum runs go ``jobs`` at a time in worker processes; the table is the same for
+    any ``jobs``. With a ``store`` folder each run's estimates are kept there under a key of
+    everything that determines them (model, physics, settings, noise and its seed,
+    ``slips``, ``max_t_end``) and reused when asked again."""
     scenes_md = {scene: md_runs(folder) for scene, folder in md_folders.items()}
     columns = {scene: {"md": _estimates(runs)} for scene, runs in scenes_md.items()}
     sets = {"paper": [{}] * max(draws, 1)}
@@ -295,17 +315,18 @@ def crosscheck(
     order = {}
     for V0, kappa in md_folders:
         paper = ContinuumParameters(V0=V0, kappa=kappa)
-        order[V0, kappa] = ["pde (paper)"]
-        for k, constants in enumerate(sets["paper"]):
-            runs[(V0, kappa), "pde (paper)", k] = (
-                "pde",
-                paper.replace(**constants),
-                k,
-                None,
-                NOISE_RATE,
-            )
+        order[V0, kappa] = [f"{model} (paper)" for model in paper_models(models)]
+        for model in paper_models(models):
+            for k, constants in enumerate(sets["paper"]):
+                runs[(V0, kappa), f"{model} (paper)", k] = (
+                    model,
+                    paper.replace(**constants),
+                    k,
+                    None,
+                    NOISE_RATE,
+                )
         for label, calibration in (calibrations or {}).items():
-            for model in CALIBRATED_MODELS:
+            for model in models:
                 settings = settings_draws(calibration, model, draws)
                 if model not in EQ2_MODELS and settings is None:
                     continue
@@ -449,15 +470,17 @@ def thresholds(
     sweep_folder: Path | None,
     calibrations: Mapping[str, Calibration | Mapping[str, float]] | None,
     kappa: float = 2.7,
+    models: Sequence[str] = CALIBRATED_MODELS,
 ) -> dict:
     """The sliding thresholds of every column (:func:`column_names`) at ``kappa``, at the
     calibrations' constants."""
     paper = ContinuumParameters(kappa=kappa)
     out = {"md": md_sliding_threshold(sweep_folder, kappa) if sweep_folder else None}
-    out["pde (paper)"] = model_sliding_threshold("pde", paper)
+    for model in paper_models(models):
+        out[f"{model} (paper)"] = model_sliding_threshold(model, paper)
     for label, calibration in (calibrations or {}).items():
         p = paper.replace(**constants_of(calibration))
-        for model in CALIBRATED_MODELS:
+        for model in models:
             settings = settings_draws(calibration, model, 0)
             if model in EQ2_MODELS or settings is not None:
                 own = None if settings is None else settings[0]

@@ -62,7 +62,7 @@ from stickslip.core.keys import content_key
 from stickslip.core.resources import scene_file, shipped_crosscheck, shipped_table
 from stickslip.core.tradetable import parse_settings, read_table
 from stickslip.core.validation import ParameterError, in_range, one_of, positive, raise_problems
-from stickslip.orchestrate.parameters import MDParameters
+from stickslip.orchestrate.parameters import BOX_LENGTH
 
 JOINT_PASS = 0.05
 """A calibrated continuum stands in for the MD only where its joint test has p at least this."""
@@ -363,7 +363,7 @@ def _md_choice(scene: Scene, why_not_continuum: str = "") -> Choice:
     except ParameterError:
         knobs, why = {}, f"the MD trade table does not measure {scene.question}: default knobs"
     if "depth" in knobs:  # grains per d_p of length: the scene's length holds the layer
-        length = float(scene.md.get("Lx", MDParameters.__dataclass_fields__["Lx"].default))
+        length = float(scene.md.get("Lx", BOX_LENGTH))
         knobs["grains"] = int(round(knobs.pop("depth") * length))
     fixed = sorted(set(knobs) & set(scene.md))
     if fixed:

@@ -11,7 +11,9 @@ import os
 import sys
 from pathlib import Path
 
+from stickslip.analysis.observables import STICK_SLIP
 from stickslip.campaigns import registry
+from stickslip.campaigns.crosscheck import CALIBRATED_MODELS, PAPER_MODELS
 from stickslip.cli.options import (
     add_backend,
     add_model_options,
@@ -116,7 +118,7 @@ def cmd_tradeoff(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda text: None) if args.quiet else (lambda text: print(text, file=sys.stderr))
-    rows = continuum_tradeoff(QUICK if args.quick else Study(), announce=say)
+    rows = continuum_tradeoff(QUICK if args.quick else Study(), announce=say, jobs=args.jobs)
     write_table(rows, out / "tradeoff.csv")
     plots = plot_all(rows, out)
     print(f"wrote {out / 'tradeoff.csv'} ({len(rows)} rows) and {len(plots)} Pareto plots")
@@ -212,6 +214,15 @@ def _variant_files(specs: list[str]) -> dict[str, str]:
     return found
 
 
+def _continuum_stick_slip(model: str) -> str | None:
+    """None where ``model`` is a continuum model that stick-slips, else what is wrong."""
+    names = registry.names(answering=STICK_SLIP)
+    usable = [n for n in names if not registry.get(n).separate_process]
+    if model in usable:
+        return None
+    return f"models = {model!r} is not a continuum stick-slip model; valid: {', '.join(usable)}"
+
+
 def cmd_crosscheck(args: argparse.Namespace) -> int:
     from stickslip.analysis.crosscheck import markdown_table
     from stickslip.analysis.figures.crosscheck import crosscheck_figure
@@ -223,6 +234,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     folders = _md_folders(args.md)
     problems = [in_range("draws", args.draws, 0, 10_000), in_range("slips", args.slips, 1, 1000)]
     problems.append(in_range("max_t_end", args.max_t_end, 1.0, 1e7))
+    problems += [_continuum_stick_slip(model) for model in args.models]
     if args.md_sweep is not None and not (Path(args.md_sweep) / "sweep.csv").is_file():
         problems.append(f"md_sweep = {args.md_sweep!r} holds no sweep.csv")
     raise_problems(problems)
@@ -240,6 +252,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
         calibrations,
         slips=args.slips,
         draws=args.draws,
+        models=args.models,
         fitted_noise=args.fitted_noise,
         max_t_end=args.max_t_end,
         jobs=jobs,
@@ -250,7 +263,9 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     sweep = Path(args.md_sweep) if args.md_sweep else None
     record = {
         "rows": rows,
-        "thresholds": {f"{k:g}": crosscheck.thresholds(sweep, calibrations, k) for k in kappas},
+        "thresholds": {
+            f"{k:g}": crosscheck.thresholds(sweep, calibrations, k, args.models) for k in kappas
+        },
         "md_parameters": {
             f"V0={v:g} kappa={k:g}": crosscheck.md_parameters_of(f) for (v, k), f in folders.items()
         },
@@ -338,6 +353,7 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         "current folder, the repository's when run from its root)",
     )
     t.add_argument("--quick", action="store_true", help="a small study (seconds), for a first look")
+    add_backend(t, "timed runs", cluster=False, jobs=1)
     t.add_argument("--quiet", action="store_true", help="no line per run")
     t.set_defaults(func=cmd_tradeoff)
 
@@ -385,6 +401,16 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         help="continuum runs per model column, each with its own noise seed and its own draw "
         "of the constants from the calibration's covariance (default 30; 0: one run at the "
         "constants)",
+    )
+    x.add_argument(
+        "--models",
+        nargs="+",
+        default=list(CALIBRATED_MODELS),
+        metavar="MODEL",
+        help="the continuum models of the columns: each with every calibration (where it "
+        "holds the model's settings, or its constants are Eq. 2's), those of "
+        f"{', '.join(PAPER_MODELS)} also at the paper's constants "
+        f"(default: {' '.join(CALIBRATED_MODELS)})",
     )
     x.add_argument(
         "--fitted-noise",

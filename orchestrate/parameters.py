@@ -96,6 +96,11 @@ def _help(text: str) -> dict:
     return {"help": text}
 
 
+BOX_LENGTH = 100.0
+"""The default box length Lx [d_p], periodic in x: with the default 3000 grains, the
+paper's size (a layer about 30 grains deep)."""
+
+
 @dataclass(frozen=True)
 class MDParameters:
     """Everything that defines one MD run of the spring-pulled plate (validated on creation).
@@ -173,7 +178,7 @@ class MDParameters:
         default=0.0, metadata=_help("initial spring force, fraction of the plate weight")
     )
     grains: int = field(default=3000, metadata=_help("number of grains"))
-    Lx: float = field(default=100.0, metadata=_help("box length, periodic in x [d_p]"))
+    Lx: float = field(default=BOX_LENGTH, metadata=_help("box length, periodic in x [d_p]"))
     polydispersity: float = field(default=0.2, metadata=_help("diameters uniform in [1-w, 1+w]"))
     kn: float = field(default=2.0e5, metadata=_help("normal contact stiffness [m_p g/d_p]"))
     kt_ratio: float = field(default=2.0 / 7.0, metadata=_help("kt/kn"))

@@ -141,19 +141,34 @@ def test_force_drop_and_velocity_detectors_find_the_same_slips(rng):
     assert force_drop_intervals(run.series.t, np.zeros(10), drop=1.0) == []
 
 
-def test_dilation_and_precursor_lead_time():
+def _precursor_run(y: np.ndarray, bin_width: float | None):
+    """Two slips whose near-surface rho (the top d_p) starts to fall 6 units before each
+    onset, on rows at depths -y."""
     from stickslip.core.runformat import Profiles
 
     t = np.linspace(0, 200, 20001)
     V = _pulses(t, [50.0, 150.0], 8.0)
     height = 30.0 + 0.02 * np.where(V > 0, V / 0.1, 0.0)  # the plate rises 0.02 in a slip
     pt = np.arange(0, 200, 0.5)
-    rho = np.ones((pt.size, 3))
-    for t0 in (50.0, 150.0):  # rho at the plate starts to fall 6 units before each onset
+    rho = np.ones((pt.size, y.size))
+    near = -y <= 1.0
+    for t0 in (50.0, 150.0):
         falling = (pt > t0 - 6.0) & (pt < t0 + 8.0)
-        rho[falling, 0] = 1.0 - 0.01 * (pt[falling] - (t0 - 6.0))
-    profiles = Profiles(y=-np.arange(3.0), t=pt, rho=rho, v=np.zeros_like(rho))
+        rho[np.ix_(falling, near)] = 1.0 - 0.01 * (pt[falling, None] - (t0 - 6.0))
+    profiles = Profiles(y=y, t=pt, rho=rho, v=np.zeros_like(rho))
     run = _run(t, V, extra={"plate_height": height}, profiles=profiles)
+    if bin_width is not None:
+        run.parameters["bin_width"] = bin_width
+    return run
+
+
+@pytest.mark.parametrize(
+    "y, bin_width",
+    [(-np.arange(3.0) - 0.5, 1.0), (-np.arange(0.0, 3.0, 0.1), None)],
+    ids=["md-bins", "continuum-grid"],
+)
+def test_dilation_and_precursor_lead_time(y, bin_width):
+    run = _precursor_run(y, bin_width)
     events = detect_slips(run, precursor_drop=0.02)
     # from the height at onset (V = V_tr, already 1 % of the way up) to the top
     np.testing.assert_allclose([e.dilation for e in events], 0.02 * 0.99, rtol=1e-3)
@@ -162,6 +177,22 @@ def test_dilation_and_precursor_lead_time():
     stats = slip_statistics(run, skip=0, precursor_drop=0.02)
     assert stats["dilation_mean"] == pytest.approx(0.0198, rel=1e-3)
     assert stats["precursor_lead_sem"] < 0.5
+
+
+def test_surface_rho_is_the_top_bins_mean_on_either_kind_of_profile():
+    """A profile linear in depth, rho = 1 - 0.1 |y|: its top d_p averages 0.95 whether it is
+    stored as the MD's depth bins (the top bin's mean) or as a continuum grid (trapezoid);
+    a fine grid's top row alone (0.99 at y = -0.1 ... ) would say otherwise."""
+    from stickslip.analysis.slips import surface_rho
+    from stickslip.core.runformat import Profiles
+
+    t = np.zeros(1)
+    for y, width in ((-np.arange(4.0) - 0.5, 1.0), (-np.arange(0.0, 4.0, 0.05), None)):
+        rho = (1.0 - 0.1 * np.abs(y))[None, :]
+        run = _run(t, t, profiles=Profiles(y=y, t=t, rho=rho, v=np.zeros_like(rho)))
+        if width is not None:
+            run.parameters["bin_width"] = width
+        assert surface_rho(run)[0] == pytest.approx(0.95, abs=1e-9)
 
 
 # --- chatter at V_tr: the merge rule -------------------------------------------------------

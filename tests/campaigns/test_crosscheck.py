@@ -14,9 +14,12 @@ from stickslip.campaigns import crosscheck
 from stickslip.cli import main
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.continuum.reduced import run_reduced
-from stickslip.core.calibration_file import CalibratedConstant, Calibration
+from stickslip.core.calibration_file import CalibratedConstant, Calibration, Gate
 from stickslip.core.runformat import write_run
 from stickslip.core.sweeptable import COLUMNS, write_table
+
+PDE_AND_REDUCED = ("pde", "reduced")
+"""The models most tests run (the variants' columns have a test of their own)."""
 
 
 def _ensemble(folder, V0, seeds=(1, 2)):
@@ -31,10 +34,12 @@ def _ensemble(folder, V0, seeds=(1, 2)):
 def test_each_model_is_set_against_the_md_in_combined_standard_errors(tmp_path):
     folder = _ensemble(tmp_path / "md", 0.03)
     rows, joint = crosscheck.crosscheck(
-        {(0.03, 2.7): folder}, {"calibrated": {"eps": 0.03}}, slips=4
+        {(0.03, 2.7): folder}, {"calibrated": {"eps": 0.03}}, slips=4, models=PDE_AND_REDUCED
     )
     assert [r["observable"] for r in rows] == list(crosscheck.OBSERVABLES)
-    assert [t["column"] for t in joint] == crosscheck.column_names({"calibrated": {}})[1:]
+    assert [t["column"] for t in joint] == crosscheck.column_names(
+        {"calibrated": {}}, PDE_AND_REDUCED
+    )[1:]
     assert all(1 <= t["dof"] <= len(crosscheck.OBSERVABLES) and 0 <= t["p"] <= 1 for t in joint)
     for r in rows:
         md, pde = r["md"], r["pde (paper)"]
@@ -45,7 +50,7 @@ def test_each_model_is_set_against_the_md_in_combined_standard_errors(tmp_path):
 
 
 def test_the_sliding_thresholds_are_the_models_own():
-    found = crosscheck.thresholds(None, {"calibrated": {"eps": 0.03}})
+    found = crosscheck.thresholds(None, {"calibrated": {"eps": 0.03}}, models=PDE_AND_REDUCED)
     assert found["pde (paper)"] == pytest.approx(0.229, abs=2e-3)  # docs/results.md
     assert 0.01 < found["reduced (calibrated)"] < 1.0 and found["md"] is None
 
@@ -63,6 +68,8 @@ def test_the_command_writes_the_table_the_report_shows(tmp_path):
                 "3",
                 "--draws",
                 "30",
+                "--models",
+                "pde",
                 "--out",
                 str(out),
                 "--quiet",
@@ -90,9 +97,11 @@ def test_each_calibration_has_its_columns_and_a_model_that_never_slips_shows_its
     folder = _ensemble(tmp_path / "md", 0.03)
     frozen = {"rho_star": 0.92, "delta_star": 0.28, "A": 1e-6}  # delta_c = 87: fails at t ~ 2e4
     calibrations = {"fit": frozen, "faster": {"eps": 0.03}}
-    rows, _ = crosscheck.crosscheck({(0.03, 2.7): folder}, calibrations, slips=3, max_t_end=2000)
+    rows, _ = crosscheck.crosscheck(
+        {(0.03, 2.7): folder}, calibrations, slips=3, max_t_end=2000, models=PDE_AND_REDUCED
+    )
     record = {"rows": rows}
-    names = crosscheck.column_names(calibrations)
+    names = crosscheck.column_names(calibrations, PDE_AND_REDUCED)
     assert names == ["md", "pde (paper)", "pde (fit)", "reduced (fit)"] + [
         "pde (faster)",
         "reduced (faster)",
@@ -131,33 +140,37 @@ def test_the_continuum_runs_in_worker_processes_give_the_same_table(tmp_path):
     scenes = {(0.03, 2.7): folder}
     calibrations = {"faster": {"eps": 0.03}}
     shown = []
-    serial = crosscheck.crosscheck(scenes, calibrations, slips=3)
-    parallel = crosscheck.crosscheck(scenes, calibrations, slips=3, jobs=2, say=shown.append)
-    assert parallel == serial
-    assert sorted(shown) == sorted(
-        f"V0 = 0.03, kappa = 2.7: {c} done" for c in crosscheck.column_names(calibrations)[1:]
+    serial = crosscheck.crosscheck(scenes, calibrations, slips=3, models=PDE_AND_REDUCED)
+    parallel = crosscheck.crosscheck(
+        scenes, calibrations, slips=3, jobs=2, say=shown.append, models=PDE_AND_REDUCED
     )
+    assert parallel == serial
+    columns = crosscheck.column_names(calibrations, PDE_AND_REDUCED)[1:]
+    assert sorted(shown) == sorted(f"V0 = 0.03, kappa = 2.7: {c} done" for c in columns)
 
 
 def test_kept_continuum_runs_are_reused_and_a_changed_constant_runs_again(tmp_path, monkeypatch):
     scenes = {(0.03, 2.7): _ensemble(tmp_path / "md", 0.03, seeds=(1,))}
     store = tmp_path / "models"
-    first = crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store)
+    only = {"models": PDE_AND_REDUCED}
+    first = crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store, **only)
     assert len(list(store.glob("*.json"))) == 3  # pde (paper), pde (c), reduced (c)
-    drawn = crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store, draws=2)
+    drawn = crosscheck.crosscheck(
+        scenes, {"c": {"eps": 0.03}}, slips=3, store=store, draws=2, **only
+    )
     assert len(list(store.glob("*.json"))) == 6  # each column's second seed
 
     def refused(*args):
         raise AssertionError("a kept run was run again")
 
     monkeypatch.setattr(crosscheck, "model_estimates", refused)
-    again = crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store)
+    again = crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store, **only)
     assert json.dumps(again) == json.dumps(first)  # NaN-safe equality
     assert json.dumps(
-        crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store, draws=2)
+        crosscheck.crosscheck(scenes, {"c": {"eps": 0.03}}, slips=3, store=store, draws=2, **only)
     ) == json.dumps(drawn)
     with pytest.raises(AssertionError, match="run again"):
-        crosscheck.crosscheck(scenes, {"c": {"eps": 0.031}}, slips=3, store=store)
+        crosscheck.crosscheck(scenes, {"c": {"eps": 0.031}}, slips=3, store=store, **only)
 
 
 def test_the_md_threshold_is_where_every_point_above_slides(tmp_path):
@@ -193,7 +206,9 @@ def test_a_calibrations_column_is_its_draws_mean_and_spread(tmp_path):
     draws = crosscheck.constant_draws(calibration, 6)
     assert len({d["eps"] for d in draws}) == 6
     assert np.std([d["eps"] for d in draws]) == pytest.approx(0.003, rel=0.8)
-    rows, joint = crosscheck.crosscheck(scenes, {"c": calibration}, slips=3, draws=6)
+    rows, joint = crosscheck.crosscheck(
+        scenes, {"c": calibration}, slips=3, draws=6, models=PDE_AND_REDUCED
+    )
     each = [
         crosscheck.model_estimates("reduced", ContinuumParameters(V0=0.03, **d), 3, seed=k)
         for k, d in enumerate(draws)
@@ -218,3 +233,31 @@ def test_a_sliding_tolerance_without_its_calibration_is_refused_naming_those_the
     assert f"sliding_tolerance = 0.001: 0 calibration files in {committed}" in err
     assert "0.01 (calibration-tol0.01.toml), 1e-09 (calibration.toml)" in err
     assert not out.exists()
+
+
+def test_the_saddle_node_variant_runs_at_the_papers_constants_and_with_each_calibration(
+    tmp_path,
+):
+    """The footnote's variant is a column at the paper's constants and with each calibration
+    (its constants are Eq. 2's); a column whose model has no gate of its own carries the
+    constants' gate (Eqs. 1-6's), and its statistics come from its own runs."""
+    folder = _ensemble(tmp_path / "md", 0.03, seeds=(1,))
+    failed = Gate(passed=False, rms=0.06, chi2=90.0, dof=12)
+    calibration = Calibration(constants={}, gates={"pde": failed})
+    models = ("pde", "pde-saddle-node")
+    names = crosscheck.column_names({"c": calibration}, models)
+    assert names == [
+        "md",
+        "pde (paper)",
+        "pde-saddle-node (paper)",
+        "pde (c, gate failed)",
+        "pde-saddle-node (c, gate failed)",
+    ]
+    rows, joint = crosscheck.crosscheck(
+        {(0.03, 2.7): folder}, {"c": calibration}, slips=3, models=models
+    )
+    assert [t["column"] for t in joint] == names[1:]
+    period = rows[0]
+    variant, pde = period["pde-saddle-node (paper)"], period["pde (paper)"]
+    assert variant["n"] >= 3 and variant["regime"] == "stick-slip"
+    assert variant["mean"] != pde["mean"]  # a run of its own, not the PDE's

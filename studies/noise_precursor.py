@@ -1,0 +1,140 @@
+"""The continuum's noise rate fitted on the MD's slip precursor, and checked out of sample.
+
+For the paper's constants and each calibration of ``data/calibration`` (its two sliding
+tolerances), the PDE's precursor lead is measured against the noise rate at the MD's
+scene V0 = 0.01, kappa = 2.7 (:func:`stickslip.campaigns.noise_fit.precursor_curve`, draws
+of the constants from the file's covariance and of the noise seed), the rate whose lead is
+the MD's is found with its interval (:func:`~stickslip.campaigns.noise_fit.rate_from_precursor`),
+and at that rate the PDE's lead is held against the MD's at the three other scenes of
+``data/md_statistics``, which the fit did not use (z with the MD's standard error and the
+draws' spread). Writes ``OUT/noise_precursor.json`` and prints the table of
+docs/results.md.
+
+    python studies/noise_precursor.py --out data/calibration --jobs 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from stickslip.campaigns.noise_fit import LEAD, precursor_curve, rate_from_precursor
+from stickslip.core.atomic import write_text_atomic
+from stickslip.core.calibration_file import at_sliding_tolerance, read_calibration
+from stickslip.core.runformat import git_commit
+
+FIT_SCENE = (0.01, 2.7)
+TOLERANCES = (1e-9, 1e-2)
+
+
+def md_leads(statistics: Path) -> dict[tuple[float, float], dict]:
+    """The MD's precursor lead (mean, sem, n) per scene (V0, kappa) of a statistics record."""
+    scenes = json.loads(statistics.read_text())["scenes"]
+    return {(s["V0"], s["kappa"]): s["statistics"][LEAD] for s in scenes.values()}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calibrations", type=Path, default=Path("data") / "calibration")
+    parser.add_argument("--md", type=Path, default=Path("data") / "md_statistics")
+    parser.add_argument("--out", type=Path, default=Path("data") / "calibration")
+    parser.add_argument("--draws", type=int, default=10)
+    parser.add_argument("--jobs", type=int, default=1)
+    args = parser.parse_args(argv)
+    say = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
+    md = md_leads(args.md / "statistics.json")
+    sets = {"paper": None}
+    for tol in TOLERANCES:
+        path = at_sliding_tolerance(args.calibrations, tol)
+        sets[f"tol{tol:g}"] = read_calibration(path)
+    start = time.perf_counter()
+    results = {}
+    for label, calibration in sets.items():
+        fit_md = md[FIT_SCENE]
+        curve = precursor_curve(calibration, *FIT_SCENE, draws=args.draws, jobs=args.jobs, say=say)
+        fit = rate_from_precursor(curve, fit_md["mean"], fit_md["sem"])
+        say(f"{label}: R = {fit.value:.3g} [{fit.low:.3g}, {fit.high:.3g}] ({fit.note})")
+        checks = []
+        rate = next((r for r in (fit.value, fit.low, fit.high) if math.isfinite(r)), math.nan)
+        if not math.isfinite(rate):
+            results[label] = {"curve": [asdict(p) for p in curve], "fit": fit.as_dict()}
+            continue
+        for (V0, kappa), lead in md.items():
+            if (V0, kappa) == FIT_SCENE:
+                continue
+            point = precursor_curve(
+                calibration, V0, kappa, rates=(rate,), draws=args.draws, jobs=args.jobs
+            )[0]
+            error = math.hypot(lead["sem"], point.lead_sd)
+            checks.append(
+                {
+                    "V0": V0,
+                    "kappa": kappa,
+                    "md": lead["mean"],
+                    "md_sem": lead["sem"],
+                    "model": point.lead,
+                    "model_sd": point.lead_sd,
+                    "model_n": point.n,
+                    "z": (point.lead - lead["mean"]) / error,
+                    "regimes": point.regimes,
+                }
+            )
+            say(
+                f"{label} at V0 = {V0:g}, kappa = {kappa:g}: {point.lead:.3g} vs {lead['mean']:.3g}"
+            )
+        results[label] = {
+            "curve": [asdict(p) for p in curve],
+            "fit": fit.as_dict(),
+            "rate_checked": rate,
+            "out_of_sample": checks,
+        }
+    record = {
+        "command": " ".join(["python", "studies/noise_precursor.py", *(argv or sys.argv[1:])]),
+        "git_commit": git_commit(),
+        "fit_scene": list(FIT_SCENE),
+        "md": {f"{V0:g},{kappa:g}": lead for (V0, kappa), lead in md.items()},
+        "draws": args.draws,
+        "wall_s": time.perf_counter() - start,
+        "sets": results,
+    }
+    write_text_atomic(args.out / "noise_precursor.json", json.dumps(record, indent=1))
+    print(markdown(record))
+    return 0
+
+
+def _rate(fit: dict) -> str:
+    if math.isfinite(fit["value"]):
+        return f"{fit['value']:.2g} [{fit['low']:.2g}, {fit['high']:.2g}]"
+    if math.isfinite(fit["low"]):
+        return f"> {fit['low']:.2g}"
+    return f"< {fit['high']:.2g}" if math.isfinite(fit["high"]) else "none"
+
+
+def markdown(record: dict) -> str:
+    """The fit and its out-of-sample checks as a Markdown table (the MD's leads last)."""
+    fitted = record["md"]["{:g},{:g}".format(*record["fit_scene"])]
+    others = {k: v for k, v in record["md"].items() if v is not fitted}
+    lines = [
+        "| constants | R fitted (68 %) | " + " | ".join(f"lead at {k} (z)" for k in others) + " |",
+        "|---" * (2 + len(others)) + "|",
+    ]
+    for label, r in record["sets"].items():
+        checks = {f"{c['V0']:g},{c['kappa']:g}": c for c in r.get("out_of_sample", [])}
+        cells = [
+            f"{checks[k]['model']:.3g} ({checks[k]['z']:+.1f})" if k in checks else "-"
+            for k in others
+        ]
+        lines.append(f"| {label} | {_rate(r['fit'])} | " + " | ".join(cells) + " |")
+    md = [f"{v['mean']:.3g} +- {v['sem']:.2g}" for v in others.values()]
+    head = f"lead {fitted['mean']:.3g} +- {fitted['sem']:.2g}"
+    lines.append(f"| MD | {head} | " + " | ".join(md) + " |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
