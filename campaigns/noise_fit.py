@@ -4,8 +4,8 @@ The perturbation of rho (the paper's xi, here a rate R per unit time,
 :class:`stickslip.continuum.parameters.Noise`) is what lets a loaded solid leave rho = 1, so
 it sets how long before a slip the near-surface rho starts to fall: the precursor lead
 (:func:`stickslip.analysis.slips.surface_rho`, the top d_p in both models). With stronger
-noise the layer starts to fail earlier (at the paper's constants and V0 = 0.01, kappa = 2.7:
-a lead of 1.1 at R = 1e-4, 3.2 at 1e-2). The MD measures the lead per slip, so R is fitted by
+noise the layer starts to fail earlier, and the lead grows (docs/results.md has the curves).
+The MD measures the lead per slip, so R is fitted by
 inverting the model's curve lead(R):
 
 * :func:`precursor_curve` runs the continuum model at the MD's scene for each rate of a log
@@ -37,8 +37,7 @@ from stickslip.core.validation import in_range, positive, raise_problems
 
 RATES = tuple(float(r) for r in np.logspace(-4.0, -1.0, 7))
 """The rates tried [per unit time]: 1e-4 (the paper's 1e-6 per step of 0.01) to 0.1, half a
-decade apart (at 0.1 the paper's PDE leads by 9.9, beyond the MD's 7.6, and a run takes 5x
-one at 1e-2; at 1 a run did not end in 5 minutes)."""
+decade apart; stronger noise makes a run much slower (docs/results.md)."""
 LEAD = "precursor_lead"
 SHOWN = (LEAD, "period", "onset_stress_ratio")
 """What each run measures: the lead, and the period and onset, which the rate moves too."""

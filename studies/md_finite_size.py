@@ -27,12 +27,10 @@ import sys
 import time
 from pathlib import Path
 
-from md_statistics import below_threshold, events_per_seed, keep_segments
+from md_statistics import below_threshold, events_per_seed, keep_segments, write_record
 
 from stickslip.analysis.ensemble import pooled_statistics
 from stickslip.campaigns.ensemble import EnsembleSpec, extend_until_slips, ranks_per_member
-from stickslip.core.atomic import write_text_atomic
-from stickslip.core.runformat import git_commit
 
 V0, KAPPA, M, PRELOAD = 0.03, 2.7, 20.0, 0.25
 GRAINS_PER_LENGTH = 30.0
@@ -87,12 +85,7 @@ def main(argv: list[str] | None = None) -> int:
             "kept": folder.name,
         }
         keep_segments(folder, seeds, args.out / folder.name)
-        record = {
-            "command": " ".join(["python", "studies/md_finite_size.py", *(argv or sys.argv[1:])]),
-            "git_commit": git_commit(),
-            "lengths": results,
-        }
-        write_text_atomic(record_path, json.dumps(record, indent=1))
+        write_record(record_path, "studies/md_finite_size.py", argv, lengths=results)
     return 0
 
 

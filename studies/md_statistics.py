@@ -69,6 +69,14 @@ def keep_segments(folder: Path, seeds: tuple[int, ...], kept: Path) -> None:
         shutil.copyfile(source, target)
 
 
+def write_record(path: Path, script: str, argv: list[str] | None, **content) -> None:
+    """A study's record at ``path`` (atomically): the command that made it, the commit and
+    ``content``."""
+    command = " ".join(["python", script, *(sys.argv[1:] if argv is None else argv)])
+    record = {"command": command, "git_commit": git_commit(), **content}
+    write_text_atomic(path, json.dumps(record, indent=1))
+
+
 def events_per_seed(runs: list) -> dict[str, list[list[float]]]:
     """Each per-event statistic, one list per seed (the events after each seed's first)."""
     per_run = [event_values(run) for run in runs]
@@ -156,12 +164,7 @@ def main(argv: list[str] | None = None) -> int:
             "kept": folder.name,
         }
         keep_segments(folder, spec.seeds, args.out / folder.name)
-        record = {
-            "command": " ".join(["python", "studies/md_statistics.py", *(argv or sys.argv[1:])]),
-            "git_commit": git_commit(),
-            "scenes": results,
-        }
-        write_text_atomic(record_path, json.dumps(record, indent=1))
+        write_record(record_path, "studies/md_statistics.py", argv, scenes=results)
     return 0
 
 

@@ -11,6 +11,7 @@ draws' spread). Writes ``OUT/noise_precursor.json`` and prints the table of
 docs/results.md.
 
     python studies/noise_precursor.py --out data/calibration --jobs 2
+    python studies/noise_precursor.py --out data/calibration --table
 """
 
 from __future__ import annotations
@@ -23,11 +24,12 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-from stickslip.campaigns.noise_fit import LEAD, precursor_curve, rate_from_precursor
-from stickslip.core.atomic import write_text_atomic
-from stickslip.core.calibration_file import at_sliding_tolerance, read_calibration
-from stickslip.core.runformat import git_commit
+from md_statistics import write_record
 
+from stickslip.campaigns.noise_fit import LEAD, precursor_curve, rate_from_precursor
+from stickslip.core.calibration_file import at_sliding_tolerance, read_calibration
+
+RECORD = "noise_precursor.json"
 FIT_SCENE = (0.01, 2.7)
 TOLERANCES = (1e-9, 1e-2)
 
@@ -45,7 +47,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("data") / "calibration")
     parser.add_argument("--draws", type=int, default=10)
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--table", action="store_true", help="print OUT's table, run nothing")
     args = parser.parse_args(argv)
+    if args.table:
+        print(markdown(json.loads((args.out / RECORD).read_text())))
+        return 0
     say = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
     md = md_leads(args.md / "statistics.json")
     sets = {"paper": None}
@@ -94,15 +100,13 @@ def main(argv: list[str] | None = None) -> int:
             "out_of_sample": checks,
         }
     record = {
-        "command": " ".join(["python", "studies/noise_precursor.py", *(argv or sys.argv[1:])]),
-        "git_commit": git_commit(),
         "fit_scene": list(FIT_SCENE),
         "md": {f"{V0:g},{kappa:g}": lead for (V0, kappa), lead in md.items()},
         "draws": args.draws,
         "wall_s": time.perf_counter() - start,
         "sets": results,
     }
-    write_text_atomic(args.out / "noise_precursor.json", json.dumps(record, indent=1))
+    write_record(args.out / RECORD, "studies/noise_precursor.py", argv, **record)
     print(markdown(record))
     return 0
 
