@@ -90,6 +90,7 @@ from stickslip.orchestrate.parameters import (
 from stickslip.orchestrate.profiles import ProfileAccumulator, ProfileRecord
 from stickslip.orchestrate.shear import HISTORY_TOLERANCE
 from stickslip.orchestrate.snapshot import take_snapshot
+from stickslip.orchestrate.timing import RunTiming
 
 STRESS_MODEL = "md-uniform-delta"
 SLIDING_MODEL = "md-sliding-V"
@@ -416,17 +417,15 @@ class _Sampler:
         self.rows: list[np.ndarray] = []
         self.record = ProfileRecord(bins)
         self.done = eng.step
-        self.run_time = 0.0
-        self.steps_run = 0
+        self.timing = RunTiming()
 
     def chunk(self) -> None:
         """Run one contact sample's steps; keep its series rows, its snapshot and, when an
         interval is full, a profile."""
         md = self.md
-        tick = time.perf_counter()
-        self.eng.command(f"run {md.n_sample} pre {'no' if self.steps_run else 'yes'} post no")
-        self.run_time += time.perf_counter() - tick
-        self.steps_run += md.n_sample
+        setup = "no" if self.timing.steps_run else "yes"
+        with self.timing.chunk(md.n_sample):
+            self.eng.command(f"run {md.n_sample} pre {setup} post no")
         self.done += md.n_sample
         # fix vector keeps one chunk's rows and the row before, oldest first (as shear.py)
         window = self.eng.fix_array("series", md.n_sample // md.n_series + 1, len(SERIES_COLUMNS))
@@ -467,13 +466,6 @@ class _Sampler:
 
     def profiles(self) -> Profiles:
         return self.record.profiles()
-
-    def timing(self) -> dict:
-        return {
-            "lammps_run_time_s": self.run_time,
-            "steps_run": self.steps_run,
-            "steps_per_second": self.steps_run / self.run_time if self.run_time > 0 else math.nan,
-        }
 
 
 def _start(eng: Engine, scene: Scene, packing: Packing, folder: str) -> tuple[str, float]:
@@ -630,7 +622,7 @@ def run_stress_cell(
             runaway_steps=runaway_steps,
             runaway_t=runaway_t,
         )
-        attrs = _attrs(scene, packing, eng, deck, restored) | sampler.timing()
+        attrs = _attrs(scene, packing, eng, deck, restored) | sampler.timing.attrs()
         return _run(STRESS_MODEL, parameters, sampler, attrs, md.seed, start)
 
 
@@ -672,7 +664,7 @@ def run_sliding(
                 progress(sampler.done * md.time_step, t_end)
         parameters = _parameters(scene, packing.layer_depth)
         parameters.update(m=md.m, V0=scene.V0)
-        attrs = _attrs(scene, packing, eng, deck, restored) | sampler.timing()
+        attrs = _attrs(scene, packing, eng, deck, restored) | sampler.timing.attrs()
         return _run(SLIDING_MODEL, parameters, sampler, attrs, md.seed, start)
 
 

@@ -39,6 +39,7 @@ from stickslip.orchestrate.packing import Packing
 from stickslip.orchestrate.parameters import MDParameters
 from stickslip.orchestrate.profiles import DepthBins, ProfileAccumulator, ProfileRecord
 from stickslip.orchestrate.snapshot import Snapshot, take_snapshot
+from stickslip.orchestrate.timing import RunTiming
 
 SERIES_COLUMNS = ("t", "x", "V", "sigma", "F", "Delta", "plate_height")
 HISTORY_LOST = 0.5  # restored/written tangential force below this: the history was lost
@@ -267,23 +268,20 @@ def run_md(
             layer_depth=layer_depth,
         )
         if resume is None:
-            run_time, steps_run, wall_before = 0.0, 0, 0.0
+            timing, wall_before = RunTiming(), 0.0
         else:
             rec.continue_from(resume.run)
             if root:  # a checkpoint before the mobilisation counts holds the first 4 rows
                 saved = np.asarray(resume.checkpoint.profile_counts)
                 acc.counts[: len(saved)] = saved
             acc.times = list(resume.checkpoint.profile_times)
-            run_time = float(resume.run.attrs.get("lammps_run_time_s", 0.0))
-            steps_run = int(resume.run.attrs.get("steps_run", done))
+            timing = RunTiming.resumed(resume.run.attrs, done)
             wall_before = resume.run.wall_time_s
         first_step, last_restart, setup = done, done, True  # (setup: the first chunk's)
         while done < p.n_steps:
             chunk = min(p.n_sample, p.n_steps - done)
-            tick = time.perf_counter()
-            eng.command(f"run {chunk} pre {'yes' if setup else 'no'} post no")
-            run_time += time.perf_counter() - tick
-            steps_run += chunk
+            with timing.chunk(chunk):
+                eng.command(f"run {chunk} pre {'yes' if setup else 'no'} post no")
             done += chunk
             window = min(p.n_sample, done - first_step) // p.n_series + 1
             rec.add_rows(eng.fix_array("series", window, len(SERIES_COLUMNS)), chunk // p.n_series)
@@ -303,7 +301,7 @@ def run_md(
             if run_file is not None and (
                 finished or signal or done - last_restart >= restart_every
             ):
-                rec.attrs.update(_speed(run_time, steps_run))
+                rec.attrs.update(timing.attrs())
                 ckpt = _save_state(eng, run_file, done, acc, offsets, drive_fix)
                 rec.attrs[CHECKPOINT_ATTRIBUTE] = ckpt.to_json()
                 if root:
@@ -314,19 +312,10 @@ def run_md(
                 last_restart = done
             if signal and not finished:
                 raise RunStopped(signal, t, run_file is not None)
-        rec.attrs.update(_speed(run_time, steps_run))
+        rec.attrs.update(timing.attrs())
     if not root:
         return None
     return rec.run(wall_before + time.perf_counter() - start, complete=True)
-
-
-def _speed(run_time: float, steps_run: int) -> dict:
-    """The run file's timing attributes: LAMMPS's time [s] and steps over the whole run."""
-    return {
-        "lammps_run_time_s": run_time,
-        "steps_run": steps_run,
-        "steps_per_second": steps_run / run_time if run_time > 0 else math.nan,
-    }
 
 
 def _save_state(

@@ -64,6 +64,10 @@ def test_an_interrupted_run_goes_on_where_it_stopped(small, md_command, stop_hoo
     assert done.returncode == 0, done.stderr
     whole, joined = read_run(whole_file), read_run(joined_file)
     assert joined.complete and list(joined.attrs["resumed_at_t"]) == [t_cut]
+    # LAMMPS's steps and the load while they ran go on from the checkpoint
+    for r in (whole, joined):
+        assert r.attrs["steps_run"] == p.n_steps and r.attrs["cores"] >= 1
+        assert 0 < r.attrs["load_average_mean"] <= r.attrs["load_average_max"]
     a, b = whole.series, joined.series
     assert np.array_equal(a.t, b.t)  # no row lost or repeated at the join
     assert np.array_equal(whole.profiles.t, joined.profiles.t)
