@@ -80,12 +80,15 @@ def precursor_curve(
     model: str = "pde",
     rates: Sequence[float] = RATES,
     draws: int = 10,
-    slips: int = 4,
+    slips: int = 3,
     max_t_end: float = 4000.0,
+    stop_above: float = math.inf,
     jobs: int | None = 1,
     say: Callable[[str], None] = lambda text: None,
 ) -> list[CurvePoint]:
-    """The model's precursor lead at each of ``rates`` at (V0, kappa) (module docstring);
+    """The model's precursor lead at each of ``rates`` at (V0, kappa) (module docstring),
+    rate by rate in increasing order, stopping after the first whose mean lead exceeds
+    ``stop_above`` (the stronger noises, which cost the most, cannot meet a lead below it);
     ``calibration`` None: the paper's constants."""
     raise_problems(
         [in_range("draws", draws, 2, 10_000), in_range("rates", len(rates), 1, 1000)]
@@ -93,32 +96,35 @@ def precursor_curve(
     )
     sets = [{}] * draws if calibration is None else constant_draws(calibration, draws)
     scene = ContinuumParameters(V0=V0, kappa=kappa)
-    work = [
-        (model, scene.replace(**constants), slips, max_t_end, k, None, rate, SHOWN)
-        for rate in rates
-        for k, constants in enumerate(sets)
-    ]
-    found: list = [None] * len(work)
-    for i, future in as_finished(model_estimates, work, jobs=jobs):
-        found[i] = future.result()
-    curve = []
-    for j, rate in enumerate(rates):
-        runs = found[j * draws : (j + 1) * draws]
-        leads = np.array([r[LEAD].mean for r in runs if math.isfinite(r[LEAD].mean)])
-        curve.append(
-            CurvePoint(
-                rate=float(rate),
-                lead=float(leads.mean()) if leads.size else math.nan,
-                lead_sd=float(leads.std(ddof=1)) if leads.size > 1 else math.nan,
-                n=int(leads.size),
-                draws=draws,
-                period=float(np.nanmean([r["period"].mean for r in runs])),
-                onset_stress_ratio=float(np.nanmean([r["onset_stress_ratio"].mean for r in runs])),
-                regimes="/".join(sorted({r[LEAD].regime for r in runs if r[LEAD].regime})),
-            )
-        )
+    curve: list[CurvePoint] = []
+    for rate in sorted(rates):
+        work = [
+            (model, scene.replace(**constants), slips, max_t_end, k, None, rate, SHOWN)
+            for k, constants in enumerate(sets)
+        ]
+        runs: list = [None] * draws
+        for i, future in as_finished(model_estimates, work, jobs=jobs):
+            runs[i] = future.result()
+        curve.append(_point(rate, runs))
         say(f"V0 = {V0:g}, kappa = {kappa:g}, R = {rate:.3g}: lead {curve[-1].lead:.3g}")
+        if curve[-1].lead > stop_above:
+            break
     return curve
+
+
+def _point(rate: float, runs: list) -> CurvePoint:
+    """The curve's point at ``rate`` from its draws' estimates."""
+    leads = np.array([r[LEAD].mean for r in runs if math.isfinite(r[LEAD].mean)])
+    return CurvePoint(
+        rate=float(rate),
+        lead=float(leads.mean()) if leads.size else math.nan,
+        lead_sd=float(leads.std(ddof=1)) if leads.size > 1 else math.nan,
+        n=int(leads.size),
+        draws=len(runs),
+        period=float(np.nanmean([r["period"].mean for r in runs])),
+        onset_stress_ratio=float(np.nanmean([r["onset_stress_ratio"].mean for r in runs])),
+        regimes="/".join(sorted({r[LEAD].regime for r in runs if r[LEAD].regime})),
+    )
 
 
 def _rate_at(curve: Sequence[CurvePoint], lead: float) -> float:

@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--calibrations", type=Path, default=Path("data") / "calibration")
     parser.add_argument("--md", type=Path, default=Path("data") / "md_statistics")
     parser.add_argument("--out", type=Path, default=Path("data") / "calibration")
-    parser.add_argument("--draws", type=int, default=10)
+    parser.add_argument("--draws", type=int, default=8)
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--table", action="store_true", help="print OUT's table, run nothing")
     args = parser.parse_args(argv)
@@ -59,56 +59,66 @@ def main(argv: list[str] | None = None) -> int:
         path = at_sliding_tolerance(args.calibrations, tol)
         sets[f"tol{tol:g}"] = read_calibration(path)
     start = time.perf_counter()
-    results = {}
+    path = args.out / RECORD
+    before = json.loads(path.read_text()) if path.exists() else {}
+    results = before.get("sets", {}) if before.get("draws") == args.draws else {}
+    fitted = md[FIT_SCENE]
     for label, calibration in sets.items():
-        fit_md = md[FIT_SCENE]
-        curve = precursor_curve(calibration, *FIT_SCENE, draws=args.draws, jobs=args.jobs, say=say)
-        fit = rate_from_precursor(curve, fit_md["mean"], fit_md["sem"])
-        say(f"{label}: R = {fit.value:.3g} [{fit.low:.3g}, {fit.high:.3g}] ({fit.note})")
-        checks = []
-        rate = next((r for r in (fit.value, fit.low, fit.high) if math.isfinite(r)), math.nan)
-        if not math.isfinite(rate):
-            results[label] = {"curve": [asdict(p) for p in curve], "fit": fit.as_dict()}
+        if label in results:
+            say(f"{label}: read from {path}")
             continue
-        for (V0, kappa), lead in md.items():
-            if (V0, kappa) == FIT_SCENE:
-                continue
-            point = precursor_curve(
-                calibration, V0, kappa, rates=(rate,), draws=args.draws, jobs=args.jobs
-            )[0]
-            error = math.hypot(lead["sem"], point.lead_sd)
-            checks.append(
-                {
-                    "V0": V0,
-                    "kappa": kappa,
-                    "md": lead["mean"],
-                    "md_sem": lead["sem"],
-                    "model": point.lead,
-                    "model_sd": point.lead_sd,
-                    "model_n": point.n,
-                    "z": (point.lead - lead["mean"]) / error,
-                    "regimes": point.regimes,
-                }
-            )
-            say(
-                f"{label} at V0 = {V0:g}, kappa = {kappa:g}: {point.lead:.3g} vs {lead['mean']:.3g}"
-            )
-        results[label] = {
-            "curve": [asdict(p) for p in curve],
-            "fit": fit.as_dict(),
-            "rate_checked": rate,
-            "out_of_sample": checks,
+        curve = precursor_curve(
+            calibration,
+            *FIT_SCENE,
+            draws=args.draws,
+            stop_above=fitted["mean"] + 3 * fitted["sem"],
+            jobs=args.jobs,
+            say=say,
+        )
+        fit = rate_from_precursor(curve, fitted["mean"], fitted["sem"])
+        say(f"{label}: R = {fit.value:.3g} [{fit.low:.3g}, {fit.high:.3g}] ({fit.note})")
+        results[label] = {"curve": [asdict(p) for p in curve], "fit": fit.as_dict()}
+        rate = next((r for r in (fit.value, fit.low, fit.high) if math.isfinite(r)), math.nan)
+        if math.isfinite(rate):
+            checks = [
+                out_of_sample(calibration, V0, kappa, rate, lead, args, say)
+                for (V0, kappa), lead in md.items()
+                if (V0, kappa) != FIT_SCENE
+            ]
+            results[label] |= {"rate_checked": rate, "out_of_sample": checks}
+        record = {
+            "fit_scene": list(FIT_SCENE),
+            "md": {f"{V0:g},{kappa:g}": lead for (V0, kappa), lead in md.items()},
+            "draws": args.draws,
+            "wall_s": before.get("wall_s", 0.0) + time.perf_counter() - start,
+            "sets": results,
         }
-    record = {
-        "fit_scene": list(FIT_SCENE),
-        "md": {f"{V0:g},{kappa:g}": lead for (V0, kappa), lead in md.items()},
-        "draws": args.draws,
-        "wall_s": time.perf_counter() - start,
-        "sets": results,
-    }
-    write_record(args.out / RECORD, "studies/noise_precursor.py", argv, **record)
-    print(markdown(record))
+        write_record(path, "studies/noise_precursor.py", argv, **record)
+        start = time.perf_counter()
+    print(markdown(json.loads(path.read_text())))
     return 0
+
+
+def out_of_sample(calibration, V0: float, kappa: float, rate: float, lead: dict, args, say) -> dict:
+    """The model's lead (and period, onset) at the fitted ``rate`` at a scene the fit did not
+    use, against the MD's ``lead`` (z with the MD's standard error and the draws' spread)."""
+    point = precursor_curve(
+        calibration, V0, kappa, rates=(rate,), draws=args.draws, jobs=args.jobs
+    )[0]
+    say(f"  at V0 = {V0:g}, kappa = {kappa:g}: {point.lead:.3g} vs the MD's {lead['mean']:.3g}")
+    return {
+        "V0": V0,
+        "kappa": kappa,
+        "md": lead["mean"],
+        "md_sem": lead["sem"],
+        "model": point.lead,
+        "model_sd": point.lead_sd,
+        "model_n": point.n,
+        "z": (point.lead - lead["mean"]) / math.hypot(lead["sem"], point.lead_sd),
+        "period": point.period,
+        "onset_stress_ratio": point.onset_stress_ratio,
+        "regimes": point.regimes,
+    }
 
 
 def _rate(fit: dict) -> str:

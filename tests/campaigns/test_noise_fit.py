@@ -54,9 +54,12 @@ def test_bad_input_is_refused_in_one_line():
         precursor_curve(None, 0.01, 2.7, draws=1)
 
 
-def test_the_pdes_lead_grows_with_the_noise():
-    """Two rates a decade apart at the paper's constants: stronger noise starts the
-    precursor earlier (measured: 1.1 at 1e-4, 1.6 at 1e-3 over a few slips)."""
-    curve = precursor_curve(None, 0.01, 2.7, rates=(1e-4, 1e-2), draws=2, slips=2)
+def test_the_pdes_lead_grows_with_the_noise_and_the_curve_stops_past_the_lead_asked():
+    """At the paper's constants stronger noise starts the precursor earlier (measured: 1.1 at
+    R = 1e-4, 3.2 at 1e-2 over a few slips); past ``stop_above`` no stronger noise is run."""
+    curve = precursor_curve(
+        None, 0.01, 2.7, rates=(1e-2, 1e-4, 1e-1), draws=2, slips=2, stop_above=2.0
+    )
+    assert [p.rate for p in curve] == [1e-4, 1e-2]  # in increasing order; 0.1 never run
     assert all(p.n == 2 for p in curve)
     assert curve[1].lead > curve[0].lead + 1.0
