@@ -337,7 +337,7 @@ def crosscheck(
                     own = None if settings is None else settings[k]
                     p = paper.replace(**constants)
                     runs[(V0, kappa), column, k] = (model, p, k, own, rates[k])
-    found = _model_runs(runs, slips, max_t_end, jobs, store, say)
+    found = model_runs(runs, slips, max_t_end, jobs, store, say)
     per_column = {}
     for (scene, column, _), estimates in found.items():
         per_column.setdefault((scene, column), []).append(estimates)
@@ -373,11 +373,21 @@ def crosscheck(
     return rows, joint
 
 
-def _model_runs(runs: dict, slips: int, max_t_end: float, jobs: int, store, say) -> dict:
-    """:func:`model_estimates` of every (scene, column, draw): (model, parameters, seed),
-    ``jobs`` at a time, each column shown as its last draw finishes; those kept in ``store``
-    are read instead."""
-    paths = {key: _stored_path(store, *run, slips, max_t_end) for key, run in runs.items()}
+def model_runs(
+    runs: dict,
+    slips: int,
+    max_t_end: float,
+    jobs: int,
+    store: Path | None,
+    say: Callable[[str], None],
+    observables: Sequence[str] = OBSERVABLES,
+) -> dict:
+    """:func:`model_estimates` of ``observables`` for every (scene, column, draw): (model,
+    parameters, seed, settings, noise rate), ``jobs`` at a time, each column shown as its
+    last draw finishes; those kept in ``store`` are read instead, and new ones kept there."""
+    paths = {
+        key: _stored_path(store, *run, slips, max_t_end, observables) for key, run in runs.items()
+    }
     done = {key: _read_estimates(path) for key, path in paths.items() if path and path.exists()}
     if done:
         say(f"{len(done)} of {len(runs)} continuum runs read from {store}")
@@ -396,7 +406,7 @@ def _model_runs(runs: dict, slips: int, max_t_end: float, jobs: int, store, say)
 
     todo = [key for key in runs if key not in done]
     work = [
-        (model, p, slips, max_t_end, seed, settings, rate)
+        (model, p, slips, max_t_end, seed, settings, rate, observables)
         for model, p, seed, settings, rate in (runs[key] for key in todo)
     ]
     for i, future in as_finished(model_estimates, work, jobs=max(jobs, 1)):
@@ -413,6 +423,7 @@ def _stored_path(
     noise_rate: float,
     slips: int,
     max_t_end: float,
+    observables: Sequence[str] = OBSERVABLES,
 ):
     if store is None:
         return None
@@ -426,6 +437,8 @@ def _stored_path(
     }
     if seed:  # the first seed's key is the one before seeds were drawn
         determined_by["seed"] = seed
+    if tuple(observables) != tuple(OBSERVABLES):  # the table's own keys stay as they were
+        determined_by["observables"] = list(observables)
     return Path(store) / f"{model}-{content_key(determined_by)}.json"
 
 

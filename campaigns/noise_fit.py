@@ -26,11 +26,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from stickslip.campaigns.backend import as_finished
-from stickslip.campaigns.crosscheck import constant_draws, model_estimates
+from stickslip.campaigns.crosscheck import constant_draws, model_runs
 from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.calibration_file import Calibration
 from stickslip.core.validation import in_range, positive, raise_problems
@@ -84,12 +84,14 @@ def precursor_curve(
     max_t_end: float = 4000.0,
     stop_above: float = math.inf,
     jobs: int | None = 1,
+    store: Path | None = None,
     say: Callable[[str], None] = lambda text: None,
 ) -> list[CurvePoint]:
     """The model's precursor lead at each of ``rates`` at (V0, kappa) (module docstring),
     rate by rate in increasing order, stopping after the first whose mean lead exceeds
     ``stop_above`` (the stronger noises, which cost the most, cannot meet a lead below it);
-    ``calibration`` None: the paper's constants."""
+    ``calibration`` None: the paper's constants. With a ``store`` folder each run's
+    estimates are kept there and read when asked again (as the cross-check's)."""
     raise_problems(
         [in_range("draws", draws, 2, 10_000), in_range("rates", len(rates), 1, 1000)]
         + [positive("rate", r) for r in rates]
@@ -98,15 +100,14 @@ def precursor_curve(
     scene = ContinuumParameters(V0=V0, kappa=kappa)
     curve: list[CurvePoint] = []
     for rate in sorted(rates):
-        work = [
-            (model, scene.replace(**constants), slips, max_t_end, k, None, rate, SHOWN)
+        column = f"R = {rate:.3g}"
+        work = {
+            ((V0, kappa), column, k): (model, scene.replace(**constants), k, None, rate)
             for k, constants in enumerate(sets)
-        ]
-        runs: list = [None] * draws
-        for i, future in as_finished(model_estimates, work, jobs=jobs):
-            runs[i] = future.result()
-        curve.append(_point(rate, runs))
-        say(f"V0 = {V0:g}, kappa = {kappa:g}, R = {rate:.3g}: lead {curve[-1].lead:.3g}")
+        }
+        found = model_runs(work, slips, max_t_end, jobs or 1, store, say, SHOWN)
+        curve.append(_point(rate, list(found.values())))
+        say(f"V0 = {V0:g}, kappa = {kappa:g}, {column}: lead {curve[-1].lead:.3g}")
         if curve[-1].lead > stop_above:
             break
     return curve

@@ -26,10 +26,13 @@ from pathlib import Path
 
 from md_statistics import write_record
 
-from stickslip.campaigns.noise_fit import LEAD, precursor_curve, rate_from_precursor
+from stickslip.campaigns.noise_fit import LEAD, RATES, precursor_curve, rate_from_precursor
 from stickslip.core.calibration_file import at_sliding_tolerance, read_calibration
 
 RECORD = "noise_precursor.json"
+STORE = "noise_models"
+"""OUT's folder of the continuum runs' estimates, kept under their content keys: the
+command reruns from it in seconds."""
 FIT_SCENE = (0.01, 2.7)
 TOLERANCES = (1e-9, 1e-2)
 
@@ -47,6 +50,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("data") / "calibration")
     parser.add_argument("--draws", type=int, default=8)
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument(
+        "--max-rate",
+        type=float,
+        default=RATES[-1],
+        help="the strongest noise tried with a calibration's constants (default "
+        f"{RATES[-1]:g}, the paper's constants always; stronger noise costs more)",
+    )
     parser.add_argument("--table", action="store_true", help="print OUT's table, run nothing")
     args = parser.parse_args(argv)
     if args.table:
@@ -71,21 +81,24 @@ def main(argv: list[str] | None = None) -> int:
             calibration,
             *FIT_SCENE,
             draws=args.draws,
+            rates=RATES
+            if calibration is None
+            else [r for r in RATES if r <= args.max_rate * 1.001],
             stop_above=fitted["mean"] + 3 * fitted["sem"],
             jobs=args.jobs,
+            store=args.out / STORE,
             say=say,
         )
         fit = rate_from_precursor(curve, fitted["mean"], fitted["sem"])
         say(f"{label}: R = {fit.value:.3g} [{fit.low:.3g}, {fit.high:.3g}] ({fit.note})")
         results[label] = {"curve": [asdict(p) for p in curve], "fit": fit.as_dict()}
-        rate = next((r for r in (fit.value, fit.low, fit.high) if math.isfinite(r)), math.nan)
-        if math.isfinite(rate):
+        if math.isfinite(fit.value):  # a bound predicts nothing to check
             checks = [
-                out_of_sample(calibration, V0, kappa, rate, lead, args, say)
+                out_of_sample(calibration, V0, kappa, fit.value, lead, args, say)
                 for (V0, kappa), lead in md.items()
                 if (V0, kappa) != FIT_SCENE
             ]
-            results[label] |= {"rate_checked": rate, "out_of_sample": checks}
+            results[label] |= {"rate_checked": fit.value, "out_of_sample": checks}
         record = {
             "fit_scene": list(FIT_SCENE),
             "md": {f"{V0:g},{kappa:g}": lead for (V0, kappa), lead in md.items()},
@@ -103,7 +116,13 @@ def out_of_sample(calibration, V0: float, kappa: float, rate: float, lead: dict,
     """The model's lead (and period, onset) at the fitted ``rate`` at a scene the fit did not
     use, against the MD's ``lead`` (z with the MD's standard error and the draws' spread)."""
     point = precursor_curve(
-        calibration, V0, kappa, rates=(rate,), draws=args.draws, jobs=args.jobs
+        calibration,
+        V0,
+        kappa,
+        rates=(rate,),
+        draws=args.draws,
+        jobs=args.jobs,
+        store=args.out / STORE,
     )[0]
     say(f"  at V0 = {V0:g}, kappa = {kappa:g}: {point.lead:.3g} vs the MD's {lead['mean']:.3g}")
     return {
