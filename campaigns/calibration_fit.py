@@ -27,7 +27,8 @@ The fits (:mod:`stickslip.analysis.calibration`, :mod:`stickslip.analysis.cell`)
   from the stuck layer's deficit below the plate
   (:func:`stickslip.analysis.calibration.fit_noise_rate`, conditional on eps).
 * **the gate**: the calibrated continuum's steady sliding (sigma/m at each run's m and V0)
-  against every sliding run, the held-out ones apart (:func:`gate`).
+  against every sliding run, the held-out ones apart (:func:`gate`), with its rho(y) against
+  the MD's in the MD's depth bins (reported beside the line, not part of it).
 
 rho is formed at the sliding tolerance asked (:mod:`stickslip.core.mobilisation`); the MD's
 own rule, 1e-9, writes ``calibration.toml`` and ``figures/``, another tolerance TOL
@@ -677,7 +678,9 @@ def _fit_layer(layer: dict[Path, Run], folder: Path, fluid, out: Calibration, sa
 # ------------------------------------------------------------------ the gate
 @dataclass(frozen=True)
 class GateRow:
-    """One sliding run in the gate: the MD's sigma/m and the model's, with errors."""
+    """One sliding run in the gate: the MD's sigma/m and the model's, with errors, and the
+    model's rho(y) against the MD's (rms over the MD's depth bins, chi^2 with the bins'
+    errors and how many)."""
 
     name: str
     m: float
@@ -687,6 +690,9 @@ class GateRow:
     model: float
     model_sd: float
     held_out: bool
+    rho_rms: float = math.nan
+    rho_chi2: float = math.nan
+    rho_bins: int = 0
 
 
 GATED = {"pde": "sliding", "pde-roots": "pde-roots"}
@@ -694,19 +700,46 @@ GATED = {"pde": "sliding", "pde-roots": "pde-roots"}
 it) and the registered model whose steady state it is."""
 
 
-def model_stress_ratio(
+def model_steady_sliding(
     model: str, constants: dict, settings: dict, m: float, V0: float, Ly: float
-) -> float:
-    """A registered model's steady-sliding |sigma|/m (its ``steady_state``) at plate mass
-    ``m`` and speed ``V0`` over a layer ``Ly`` deep (nan where it finds none)."""
+) -> tuple[float, np.ndarray | None]:
+    """A registered model's steady sliding (its ``steady_state``) at plate mass ``m`` and
+    speed ``V0`` over a layer ``Ly`` deep: |sigma|/m and rho on its grid from the plate down
+    to -Ly (nan and None where it finds none)."""
     entry = registry.get(model)
     try:
         p = ContinuumParameters(**constants, m=m, V0=V0, Ly=Ly)
         with np.errstate(all="ignore"):
             state = entry.steady_state(p, Noise(rate=NOISE_RATE), entry.settings(settings))
     except (SlidingSolveError, ParameterError, FloatingPointError):
-        return math.nan
-    return math.nan if state is None else float(state["Delta"] * p.kappa / m)
+        return math.nan, None
+    if state is None:
+        return math.nan, None
+    rho = state.get("rho")
+    return float(state["Delta"] * p.kappa / m), None if rho is None else np.asarray(rho)
+
+
+def model_stress_ratio(
+    model: str, constants: dict, settings: dict, m: float, V0: float, Ly: float
+) -> float:
+    """:func:`model_steady_sliding`'s |sigma|/m."""
+    return model_steady_sliding(model, constants, settings, m, V0, Ly)[0]
+
+
+def rho_in_bins(rho: np.ndarray, Ly: float, centres: np.ndarray, width: float) -> np.ndarray:
+    """A model's rho on a uniform grid from the plate (y = 0) to -Ly, averaged over each MD
+    depth bin of ``width`` about ``centres`` (the trapezoid mean of its linear interpolant;
+    nan for a bin that reaches below the layer)."""
+    depth = np.linspace(0.0, Ly, rho.size)
+    out = np.full(centres.size, math.nan)
+    for k, c in enumerate(centres):
+        top, bottom = -c - 0.5 * width, -c + 0.5 * width  # depths below the plate
+        if top < -1e-9 * Ly or bottom > Ly * (1 + 1e-9):
+            continue
+        inner = depth[(depth > top) & (depth < bottom)]
+        at = np.concatenate([[top], inner, [bottom]])
+        out[k] = float(np.trapezoid(np.interp(at, depth, rho), at) / width)
+    return out
 
 
 def gate_rows(
@@ -717,9 +750,13 @@ def gate_rows(
     rows = []
     for name, prof in profiles.items():
         args = (prof.m, prof.V0, depths[name])
-        model_value = model_stress_ratio(model, constants, settings, *args)
+        model_value, rho = model_steady_sliding(model, constants, settings, *args)
         spread = [model_stress_ratio(model, d, settings, *args) for d in draws]
         finite = [x for x in spread if math.isfinite(x)]
+        rho_diff = np.full(prof.y.size, math.nan)
+        if rho is not None:
+            rho_diff = rho_in_bins(rho, depths[name], prof.y, prof.bin_width) - prof.rho
+        seen = np.isfinite(rho_diff) & (prof.rho_sem > 0)
         rows.append(
             GateRow(
                 name,
@@ -730,6 +767,9 @@ def gate_rows(
                 model_value,
                 float(np.std(finite, ddof=1)) if len(finite) > 1 else math.nan,
                 name.startswith(GATE),
+                rho_rms=float(np.sqrt(np.mean(rho_diff[seen] ** 2))) if seen.any() else math.nan,
+                rho_chi2=float(np.sum((rho_diff[seen] / prof.rho_sem[seen]) ** 2)),
+                rho_bins=int(seen.sum()),
             )
         )
     return rows
@@ -764,6 +804,12 @@ def gate(out: Calibration, model: str, profiles, depths, sources, say) -> Gate:
         for r in rows
     )
     missing = "" if found.all() else f" (no steady state found at {int((~found).sum())} runs)"
+    profiled = [r for r in rows if r.rho_bins]
+    bins = sum(r.rho_bins for r in profiled)
+    rho_rms = (
+        math.sqrt(sum(r.rho_rms**2 * r.rho_bins for r in profiled) / bins) if bins else math.nan
+    )
+    rho_chi2 = sum(r.rho_chi2 for r in profiled)
     paper = [
         model_stress_ratio("sliding", {}, {}, prof.m, prof.V0, depths[name]) - prof.sigma / prof.m
         for name, prof in profiles.items()
@@ -772,11 +818,14 @@ def gate(out: Calibration, model: str, profiles, depths, sources, say) -> Gate:
     note = (
         f"sigma/m of steady sliding, model - MD: rms {rms_all:.3g} over {int(found.sum())} of "
         f"{len(rows)} runs{missing}, {rms_held:.3g} over the {int(held.sum())} held out; the "
-        f"line: every run found and both rms at most {GATE_RMS:g}; model errors from "
+        f"line: every run found and both rms at most {GATE_RMS:g}; rho(y), model - MD in the "
+        f"MD's depth bins (reported, not part of the line): rms {rho_rms:.3g}, chi^2 "
+        f"{rho_chi2:.3g} over {bins} bins of {len(profiled)} runs; model errors from "
         f"{GATE_DRAWS} draws of the constants; Eq. 2 at the paper's constants, for reference: "
         f"rms {reference:.3g}; {table}"
     )
-    say(f"gate of {model} {'passed' if passed else 'FAILED'}: {note.split('; ')[0]}")
+    parts = note.split("; ")
+    say(f"gate of {model} {'passed' if passed else 'FAILED'}: {parts[0]}; {parts[2]}")
     return Gate(
         passed=passed,
         rms=rms_all,

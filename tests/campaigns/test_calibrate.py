@@ -235,3 +235,13 @@ def test_a_constant_on_its_bound_enters_the_file_as_its_interval_not_the_covaria
     assert bound.interval_95 == (0.21, 0.3) and math.isnan(bound.standard_error)
     names, matrix = out.covariance_matrix()
     assert names == ("rho_star",) and matrix.tolist() == [[1e-4]]
+
+
+def test_the_gate_averages_the_models_rho_over_the_mds_depth_bins():
+    """A model's rho linear in depth, on its grid to Ly = 10: each MD bin gets its centre's
+    value; a bin below the layer gets none."""
+    rho = 1.0 - 0.01 * np.linspace(0.0, 10.0, 201)
+    centres = -np.arange(11.0) - 0.5
+    binned = fitting.rho_in_bins(rho, 10.0, centres, 1.0)
+    np.testing.assert_allclose(binned[:10], 1.0 - 0.01 * np.abs(centres[:10]), atol=1e-12)
+    assert math.isnan(binned[10])
