@@ -16,6 +16,12 @@ load on the cores while it ran; each finished length's complete segments go to
 
     python studies/md_finite_size.py --runs runs/md_finite_size --out data/md_finite_size
     python studies/md_finite_size.py --length 50   # one length
+    python studies/md_finite_size.py --runs data/md_finite_size --table
+
+``--table`` runs nothing: it prints, per length found under ``--runs`` (its complete
+segments, finished or not), the slips and the coefficient of variation of each slip statistic
+with its bootstrap error, and CV ~ Lx^-alpha fitted over the lengths
+(:mod:`stickslip.analysis.finite_size`).
 """
 
 from __future__ import annotations
@@ -29,8 +35,14 @@ from pathlib import Path
 
 from md_statistics import below_threshold, events_per_seed, keep_segments, write_record
 
-from stickslip.analysis.ensemble import pooled_statistics
-from stickslip.campaigns.ensemble import EnsembleSpec, extend_until_slips, ranks_per_member
+from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.analysis.finite_size import coefficient_of_variation, cv_scaling
+from stickslip.campaigns.ensemble import (
+    EnsembleSpec,
+    extend_until_slips,
+    member_runs,
+    ranks_per_member,
+)
 
 V0, KAPPA, M, PRELOAD = 0.03, 2.7, 20.0, 0.25
 GRAINS_PER_LENGTH = 30.0
@@ -47,6 +59,41 @@ def settings(Lx: float) -> dict:
     return {"grains": grains, "Lx": Lx, "m": M, "kappa": KAPPA, "V0": V0, "preload": PRELOAD}
 
 
+CV_STATISTICS = ("deflection_drop", "slip_duration", "v_max", "period")
+"""The per-slip values whose spread the table follows (keys of
+:func:`stickslip.analysis.slips.event_values`)."""
+
+
+def cv_table(runs: Path, seeds: tuple[int, ...]) -> str:
+    """Per length under ``runs`` the slips and each statistic's CV +- its error, then
+    alpha of CV ~ Lx^-alpha per statistic where two or more lengths have slips."""
+    found = {}
+    for L in LENGTHS:
+        folder = runs / f"Lx{L:g}"
+        members = [member_runs(folder, seed) for seed in seeds] if folder.is_dir() else []
+        if members and all(members):
+            found[L] = events_per_seed([join_segments(m) for m in members])
+    head = "| Lx | slips | " + " | ".join(f"CV of {k}" for k in CV_STATISTICS) + " |"
+    lines = [head, "|---" * (2 + len(CV_STATISTICS)) + "|"]
+    cvs = {k: {} for k in CV_STATISTICS}
+    for L, events in found.items():
+        cells = []
+        for k in CV_STATISTICS:
+            values = [x for seed in events[k] for x in seed]
+            cv, se = coefficient_of_variation(values)
+            cvs[k][L] = (cv, se)
+            cells.append(f"{cv:.2f} +- {se:.2f}")
+        n = sum(len(seed) for seed in events["slip_duration"])
+        lines.append(f"| {L:g} | {n} | " + " | ".join(cells) + " |")
+    if len(found) >= 2:
+        cells = []
+        for k in CV_STATISTICS:
+            fit = cv_scaling(list(cvs[k]), *zip(*cvs[k].values(), strict=True))
+            cells.append(f"{fit.alpha:.2f} +- {fit.alpha_se:.2f} (z vs 1/2: {fit.z_half:+.1f})")
+        lines.append("| alpha | | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("runs") / "md_finite_size")
@@ -55,7 +102,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--length", type=float, action="append", help="only this Lx (repeat)")
     parser.add_argument("--max-rounds", type=int, default=40)
     parser.add_argument("--cache", default=None, help="packing cache")
+    parser.add_argument("--table", action="store_true", help="print the CVs, run nothing")
     args = parser.parse_args(argv)
+    if args.table:
+        print(cv_table(args.runs, tuple(range(1, args.seeds + 1))))
+        return 0
     lengths = {L: LENGTHS[L] for L in (args.length or LENGTHS)}
     say = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
     record_path = args.out / "finite_size.json"

@@ -1,0 +1,78 @@
+"""How irregular the slips are against the system's length: coefficients of variation with
+their errors, and their scaling CV ~ Lx^-alpha.
+
+The paper explains its MD's irregular slips by the few (30-40) grains that hold the plate in
+its small system. If that is a finite-size effect, the slips' spread relative to their mean
+falls as the layer grows: for independent regions that fail together it would fall as
+Lx^-1/2. :func:`coefficient_of_variation` gives a statistic's CV over the slips with a
+bootstrap standard error (seeded), :func:`cv_scaling` the exponent alpha of CV ~ Lx^-alpha
+fitted by weighted least squares in log-log with its standard error and chi^2, so that
+"alpha = 0" (no finite-size effect) and "alpha = 1/2" can be tested against the data.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from stickslip.core.validation import in_range, positive, raise_problems
+
+BOOTSTRAP = 2000
+"""Bootstrap resamples of the slips for a CV's standard error."""
+
+
+def coefficient_of_variation(
+    values: Sequence[float], resamples: int = BOOTSTRAP, seed: int = 0
+) -> tuple[float, float]:
+    """The CV (standard deviation over mean) of the finite ``values`` and its bootstrap
+    standard error (``resamples`` resamples with replacement, seeded)."""
+    x = np.asarray([v for v in values if math.isfinite(v)], dtype=float)
+    raise_problems([in_range("slips", x.size, 3, 10**9)])
+    cv = float(np.std(x, ddof=1) / np.mean(x))
+    rng = np.random.default_rng(seed)
+    draws = rng.choice(x, size=(resamples, x.size), replace=True)
+    boot = np.std(draws, axis=1, ddof=1) / np.mean(draws, axis=1)
+    return cv, float(np.std(boot, ddof=1))
+
+
+@dataclass(frozen=True)
+class Scaling:
+    """CV ~ Lx^-alpha: the exponent with its standard error, the fit's chi^2 and degrees of
+    freedom (lengths - 2), and z of alpha against 0 and against 1/2."""
+
+    alpha: float
+    alpha_se: float
+    chi2: float
+    dof: int
+
+    @property
+    def z_none(self) -> float:
+        """alpha against 0, no finite-size effect, in standard errors."""
+        return self.alpha / self.alpha_se
+
+    @property
+    def z_half(self) -> float:
+        """alpha against 1/2, independent regions, in standard errors."""
+        return (self.alpha - 0.5) / self.alpha_se
+
+
+def cv_scaling(lengths: Sequence[float], cvs: Sequence[float], errors: Sequence[float]) -> Scaling:
+    """alpha of CV = c Lx^-alpha by weighted least squares of log CV on log Lx (the error of
+    log CV is error/CV); two lengths give the line through them (chi^2 0, no dof)."""
+    L, cv, e = (np.asarray(a, dtype=float) for a in (lengths, cvs, errors))
+    raise_problems(
+        [in_range("lengths", L.size, 2, 10**6)]
+        + [positive("Lx", x) for x in L]
+        + [positive("CV", x) for x in cv]
+        + [positive("CV error", x) for x in e]
+    )
+    x, y, w = np.log(L), np.log(cv), (cv / e) ** 2
+    design = np.column_stack([np.ones_like(x), -x])
+    normal = design.T @ (w[:, None] * design)
+    coef = np.linalg.solve(normal, design.T @ (w * y))
+    covariance = np.linalg.inv(normal)
+    chi2 = float(np.sum(w * (y - design @ coef) ** 2))
+    return Scaling(float(coef[1]), float(math.sqrt(covariance[1, 1])), chi2, L.size - 2)

@@ -1,0 +1,35 @@
+"""Coefficients of variation with bootstrap errors, and their scaling with the length."""
+
+import numpy as np
+import pytest
+
+from stickslip.analysis.finite_size import coefficient_of_variation, cv_scaling
+from stickslip.core.validation import ParameterError
+
+
+def test_the_cv_of_a_known_distribution_and_its_error_cover_the_truth():
+    """Gamma slips of shape 4 (CV 0.5), 200 per sample: over 40 samples the 68 % interval of
+    the bootstrap error covers 0.5 in 50-85 % of them."""
+    covered = 0
+    for seed in range(40):
+        values = np.random.default_rng(seed).gamma(4.0, 1.0, 200)
+        cv, se = coefficient_of_variation(values, resamples=500, seed=seed)
+        covered += abs(cv - 0.5) <= se
+    assert 20 <= covered <= 34
+
+
+def test_a_cv_falling_as_one_over_the_square_root_of_the_length_gives_alpha_one_half():
+    lengths = np.array([50.0, 100.0, 200.0, 400.0])
+    cvs = 2.0 * lengths**-0.5
+    fit = cv_scaling(lengths, cvs, 0.05 * cvs)
+    assert fit.alpha == pytest.approx(0.5, abs=1e-9) and fit.chi2 == pytest.approx(0, abs=1e-9)
+    assert fit.dof == 2 and abs(fit.z_half) < 1e-6 and fit.z_none > 10
+    flat = cv_scaling(lengths, np.full(4, 0.6), np.full(4, 0.03))
+    assert flat.alpha == pytest.approx(0.0, abs=1e-9) and abs(flat.z_half) > 5
+
+
+def test_too_few_slips_or_lengths_are_refused():
+    with pytest.raises(ParameterError, match="slips"):
+        coefficient_of_variation([1.0, 2.0])
+    with pytest.raises(ParameterError, match="lengths"):
+        cv_scaling([50.0], [0.5], [0.05])
