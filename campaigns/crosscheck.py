@@ -55,13 +55,12 @@ CALIBRATED_MODELS = ("pde", "reduced", "pde-roots", "pde-saddle-node")
 a calibration holds (the roots variant's fluid branch and edges, derived quantities of the
 file) runs with them, drawn from their errors with the constants; one whose settings it does
 not hold (other than those of :data:`EQ2_MODELS`) has no column."""
-EQ2_MODELS = ("pde", "reduced", "pde-saddle-node")
-"""The models whose constants are Eq. 2's, which every calibration runs: its own form, its
-reduction (Eq. 9) and the footnote's saddle-node variant (Eq. 2 plus beta w, whose fluid root
-is Eq. 2's)."""
-PAPER_MODELS = ("pde", "pde-saddle-node")
-"""The models also run at the paper's constants, as columns "MODEL (paper)": Eqs. 1-6 and
-the footnote's variant of them."""
+EQ2_MODELS = tuple(n for n in registry.names() if registry.get(n).eq2_constants)
+"""The models whose constants are Eq. 2's (the registry's ``eq2_constants``), which every
+calibration runs: Eqs. 1-6, their reduction (Eq. 9) and the footnote's saddle-node variant."""
+PAPER_MODELS = tuple(n for n in registry.names() if registry.get(n).paper_model)
+"""The models also run at the paper's constants, as columns "MODEL (paper)" (the
+registry's ``paper_model``): Eqs. 1-6 and the footnote's variant of them."""
 CONSTANTS_GATE = "pde"
 """The model whose gate is the constants' own (steady sliding of Eqs. 1-6): a column whose
 model has no gate of its own is labelled by it."""

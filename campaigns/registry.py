@@ -77,6 +77,12 @@ class Model:
     sliding_threshold : callable or None
         ``sliding_threshold(p, settings)`` -> the V0 above which its steady sliding is
         linearly stable, without time runs (None: found from time runs, where needed).
+    eq2_constants : bool
+        Its constants are those of Eq. 2 (and Eqs. 3-4), so every calibration of them runs
+        it as it is (the cross-check's columns).
+    paper_model : bool
+        One of the paper's own models (Eqs. 1-6, its footnote's variant): the cross-check
+        runs it at the paper's constants too.
     """
 
     name: str
@@ -90,6 +96,8 @@ class Model:
     noise_per_step: bool = False
     separate_process: bool = False
     sliding_threshold: Callable[[ContinuumParameters, dict], float] | None = None
+    eq2_constants: bool = False
+    paper_model: bool = False
     option_names: frozenset[str] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -265,6 +273,7 @@ register(
         ),
         steady_state=_front_sliding_state,
         sliding_start="reduced",
+        eq2_constants=True,
     )
 )
 register(
@@ -278,6 +287,8 @@ register(
         sliding_start="sliding",
         noise_per_step=True,
         sliding_threshold=lambda p, settings: sliding.stability_threshold(p, dy=settings["dy"]),
+        eq2_constants=True,
+        paper_model=True,
     )
 )
 register(
@@ -316,6 +327,8 @@ register(
             Option("solid_shift", float, saddle_node.SOLID_SHIFT, "beta: f(1) = beta"),
         ),
         noise_per_step=True,
+        eq2_constants=True,
+        paper_model=True,
     )
 )
 register(
