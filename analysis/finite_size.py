@@ -4,10 +4,13 @@ their errors, and their scaling CV ~ Lx^-alpha.
 The paper explains its MD's irregular slips by the few (30-40) grains that hold the plate in
 its small system. If that is a finite-size effect, the slips' spread relative to their mean
 falls as the layer grows: for independent regions that fail together it would fall as
-Lx^-1/2. :func:`coefficient_of_variation` gives a statistic's CV over the slips with a
-bootstrap standard error (seeded), :func:`cv_scaling` the exponent alpha of CV ~ Lx^-alpha
-fitted by weighted least squares in log-log with its standard error and chi^2, so that
-"alpha = 0" (no finite-size effect) and "alpha = 1/2" can be tested against the data.
+Lx^-1/2. The paper also attributes slips that end below m delta_*/kappa to the near-surface
+layer's dilation: :func:`correlation` gives the correlation of each slip's dilation with its
+size, with its interval. :func:`coefficient_of_variation` gives a statistic's CV over the
+slips with a bootstrap standard error (seeded), :func:`cv_scaling` the exponent alpha of
+CV ~ Lx^-alpha fitted by weighted least squares in log-log with its standard error and
+chi^2, so that "alpha = 0" (no finite-size effect) and "alpha = 1/2" can be tested against
+the data.
 """
 
 from __future__ import annotations
@@ -19,6 +22,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from stickslip.core.validation import in_range, positive, raise_problems
+
+
+def correlation(x: Sequence[float], y: Sequence[float]) -> tuple[float, float, float]:
+    """Pearson's r of the pairs where both are finite, with its 95 % interval (Fisher's z,
+    exact for normal pairs, approximate otherwise)."""
+    a, b = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    both = np.isfinite(a) & np.isfinite(b)
+    raise_problems([in_range("pairs", int(both.sum()), 4, 10**9)])
+    r = float(np.corrcoef(a[both], b[both])[0, 1])
+    z, half = math.atanh(min(max(r, -0.999999), 0.999999)), 1.96 / math.sqrt(both.sum() - 3)
+    return r, math.tanh(z - half), math.tanh(z + half)
+
 
 BOOTSTRAP = 2000
 """Bootstrap resamples of the slips for a CV's standard error."""

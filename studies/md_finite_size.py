@@ -19,8 +19,10 @@ load on the cores while it ran; each finished length's complete segments go to
     python studies/md_finite_size.py --runs data/md_finite_size --table
 
 ``--table`` runs nothing: it prints, per length found under ``--runs`` (its complete
-segments, finished or not), the slips and the coefficient of variation of each slip statistic
-with its bootstrap error, and CV ~ Lx^-alpha fitted over the lengths
+segments, finished or not), the slips, the coefficient of variation of each slip statistic
+with its bootstrap error, how many slips end with the deflection below m delta_*/kappa (the
+paper's claim for its MD) and the correlation of each slip's dilation with its deflection
+drop (the paper's explanation of it), and CV ~ Lx^-alpha fitted over the lengths
 (:mod:`stickslip.analysis.finite_size`).
 """
 
@@ -36,7 +38,7 @@ from pathlib import Path
 from md_statistics import below_threshold, events_per_seed, keep_segments, write_record
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
-from stickslip.analysis.finite_size import coefficient_of_variation, cv_scaling
+from stickslip.analysis.finite_size import coefficient_of_variation, correlation, cv_scaling
 from stickslip.campaigns.ensemble import (
     EnsembleSpec,
     extend_until_slips,
@@ -73,8 +75,9 @@ def cv_table(runs: Path, seeds: tuple[int, ...]) -> str:
         members = [member_runs(folder, seed) for seed in seeds] if folder.is_dir() else []
         if members and all(members):
             found[L] = events_per_seed([join_segments(m) for m in members])
-    head = "| Lx | slips | " + " | ".join(f"CV of {k}" for k in CV_STATISTICS) + " |"
-    lines = [head, "|---" * (2 + len(CV_STATISTICS)) + "|"]
+    head = "| Lx | slips | " + " | ".join(f"CV of {k}" for k in CV_STATISTICS)
+    head += " | ending below m delta_*/kappa | corr(dilation, drop), 95 % |"
+    lines = [head, "|---" * (4 + len(CV_STATISTICS)) + "|"]
     cvs = {k: {} for k in CV_STATISTICS}
     for L, events in found.items():
         cells = []
@@ -84,13 +87,20 @@ def cv_table(runs: Path, seeds: tuple[int, ...]) -> str:
             cvs[k][L] = (cv, se)
             cells.append(f"{cv:.2f} +- {se:.2f}")
         n = sum(len(seed) for seed in events["slip_duration"])
+        below = below_threshold(events, KAPPA)
+        cells.append(f"{below['below']} of {below['of']}")
+        pooled = {
+            k: [x for seed in events[k] for x in seed] for k in ("dilation", "deflection_drop")
+        }
+        r, low, high = correlation(pooled["dilation"], pooled["deflection_drop"])
+        cells.append(f"{r:.2f} [{low:.2f}, {high:.2f}]")
         lines.append(f"| {L:g} | {n} | " + " | ".join(cells) + " |")
     if len(found) >= 2:
         cells = []
         for k in CV_STATISTICS:
             fit = cv_scaling(list(cvs[k]), *zip(*cvs[k].values(), strict=True))
             cells.append(f"{fit.alpha:.2f} +- {fit.alpha_se:.2f} (z vs 1/2: {fit.z_half:+.1f})")
-        lines.append("| alpha | | " + " | ".join(cells) + " |")
+        lines.append("| alpha | | " + " | ".join(cells) + " | | |")
     return "\n".join(lines)
 
 

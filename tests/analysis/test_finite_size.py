@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from stickslip.analysis.finite_size import coefficient_of_variation, cv_scaling
+from stickslip.analysis.finite_size import coefficient_of_variation, correlation, cv_scaling
 from stickslip.core.validation import ParameterError
 
 
@@ -33,3 +33,16 @@ def test_too_few_slips_or_lengths_are_refused():
         coefficient_of_variation([1.0, 2.0])
     with pytest.raises(ParameterError, match="lengths"):
         cv_scaling([50.0], [0.5], [0.05])
+
+
+def test_a_correlation_and_its_interval_cover_the_truth():
+    """Normal pairs of correlation 0.6, 50 per sample: the 95 % interval covers 0.6 in 34-40
+    of 40 samples; nan pairs are left out."""
+    covered = 0
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        x = rng.normal(size=50)
+        y = 0.6 * x + 0.8 * rng.normal(size=50)
+        r, low, high = correlation(np.append(x, np.nan), np.append(y, 1.0))
+        covered += low <= 0.6 <= high
+    assert 34 <= covered <= 40
