@@ -1,7 +1,8 @@
 """The cross-check of the theory against our MD: each stick-slip statistic at each scene for
-the MD (mean +- standard error over its slips, pooled over seeds), the PDE with the paper's
-constants, and the PDE and the reduced model with each set of calibrated constants (labelled:
-"calibrated" for ``--params``, further ones by name), each difference to the MD also in
+the MD (mean +- standard error over its slips, pooled over seeds), the paper's models (the
+registry's ``paper_model``) with the paper's constants, and each continuum model of
+``models`` with each set of calibrated constants it can run with (labelled: "calibrated" for
+``--params``, further ones by name), each difference to the MD also in
 combined standard errors, and one joint test per scene and column over all the statistics
 (:mod:`stickslip.analysis.joint`: the MD's covariance of the statistics over its slips); and
 the V0 above which each slides steadily. A model that does not stick-slip at a scene gives no

@@ -83,7 +83,7 @@ def precursor_curve(
     slips: int = 3,
     max_t_end: float = 4000.0,
     stop_above: float = math.inf,
-    jobs: int | None = 1,
+    jobs: int = 1,
     store: Path | None = None,
     say: Callable[[str], None] = lambda text: None,
 ) -> list[CurvePoint]:
@@ -105,7 +105,7 @@ def precursor_curve(
             ((V0, kappa), column, k): (model, scene.replace(**constants), k, None, rate)
             for k, constants in enumerate(sets)
         }
-        found = model_runs(work, slips, max_t_end, jobs or 1, store, say, SHOWN)
+        found = model_runs(work, slips, max_t_end, jobs, store, say, SHOWN)
         curve.append(_point(rate, list(found.values())))
         say(f"V0 = {V0:g}, kappa = {kappa:g}, {column}: lead {curve[-1].lead:.3g}")
         if curve[-1].lead > stop_above:
