@@ -10,7 +10,7 @@ import numpy as np
 
 from stickslip.analysis.slips import event_values
 from stickslip.analysis.statistics import summarize
-from stickslip.core.runformat import Profiles, Run, Series
+from stickslip.core.runformat import Profiles, Run, Series, Surface
 
 
 def join_segments(segments: list[Run]) -> Run:
@@ -19,6 +19,8 @@ def join_segments(segments: list[Run]) -> Run:
     before (each segment starts at t = 0, x = 0); the deflection carries over by itself.
     The first sample of each later segment repeats the last of the one before and is
     dropped. Parameters and attributes are the first segment's, with ``t_end`` the total.
+    The surface rows (:class:`~stickslip.core.runformat.Surface`) are those of the segments
+    that have them, on the joined time axis (a gap where a segment has none).
     """
     if not segments:
         raise ValueError("join_segments needs at least one segment")
@@ -32,7 +34,9 @@ def join_segments(segments: list[Run]) -> Run:
     rho = [prof.rho] if prof is not None else []
     v = [prof.v] if prof is not None else []
     counts = [prof.mobilisation] if prof is not None else []
+    surfaces = [(0.0, first.surface)]
     for seg in segments[1:]:
+        surfaces.append((t_off, seg.surface))
         s = seg.series
         columns["t"].append(s.t[1:] + t_off)
         columns["x"].append(s.x[1:] + x_off)
@@ -70,7 +74,22 @@ def join_segments(segments: list[Run]) -> Run:
         wall_time_s=float(sum(seg.wall_time_s for seg in segments)),
         complete=all(seg.complete for seg in segments),
         attrs={**first.attrs, "segments": len(segments)},
+        surface=_joined_surface(surfaces),
     )
+
+
+def _joined_surface(parts: list[tuple[float, Surface | None]]) -> Surface | None:
+    """The surface rows of (time offset, surface) parts, on the joined time axis."""
+    kept = [(offset, s) for offset, s in parts if s is not None]
+    if not kept:
+        return None
+    first = kept[0][1]
+    joined = {
+        name: np.concatenate([getattr(s, name) for _, s in kept])
+        for name in ("vx", "plate_grains", "plate_stuck", "force", "participation")
+    }
+    t = np.concatenate([s.t + offset for offset, s in kept])
+    return Surface(x=first.x, t=t, depth=first.depth, **joined)
 
 
 def pooled_event_values(runs: list[Run], *, skip: int = 1, **detection) -> dict[str, list]:

@@ -12,14 +12,15 @@ row that admits each) unless
 
 (a) the answer's wall time, preparation, start-up and sampling included, against a plain
     LAMMPS deck of the same knobs (the shearing deck with only the plate's series written,
-    ``lmp -in``) run from the same packings for the same simulated time, seeds side by side,
-    plus the same preparation (the aim: at most 1.05x);
+    ``lmp -in``) run from the same packings, seeds side by side, plus the same preparation
+    (the aim: at most 1.05x);
 (b) against a plain deck as a user would write it, dt = 1e-4 and kn = 2e5, from packings
-    prepared at kn = 2e5 (preparation timed the same way): its cost per time unit measured on
-    ``--plain-fraction`` of the simulated time (by default a third, to keep the bench short;
-    1 runs it all) and its start-up on a run of a tenth of that, so that its wall time for the
-    whole simulated time is the start-up plus the cost per time unit times the time (the aim:
-    below 0.75x);
+    prepared at kn = 2e5 (preparation timed the same way; the aim: below 0.75x).
+
+A plain deck's wall time for the answer's simulated time T is measured as its start-up plus
+its cost per time unit times T (:func:`plain_wall`): the cost per time unit from a run of
+``--plain-fraction`` of T (by default a third, to keep the bench short; 1 runs it all) less
+one of a tenth of that, the start-up from the shorter run.
 (c) the answer's wall minutes (the aim: at most 15).
 
 With ``--committed DIR`` (default data/md_statistics) the answer's statistics are held against
@@ -80,6 +81,17 @@ def plain_side_by_side(ps: list[MDParameters], cache: Path, work: Path) -> float
     if any(proc.wait() != 0 for proc in procs):
         raise RuntimeError(f"a plain deck failed; its log is in {work}")
     return time.perf_counter() - start
+
+
+def plain_wall(ps: list[MDParameters], t_total: float, fraction: float, cache: Path, work: Path):
+    """The wall seconds of the plain decks of ``ps`` side by side for ``t_total`` time units,
+    from runs of ``fraction`` and a tenth of it (module docstring): (seconds, seconds per time
+    unit, time units measured on)."""
+    t_long = fraction * t_total
+    long = plain_side_by_side([replace(p, t_end=t_long) for p in ps], cache, work)
+    short = plain_side_by_side([replace(p, t_end=0.1 * t_long) for p in ps], cache, work)
+    per_tu = (long - short) / (0.9 * t_long)
+    return (short - 0.1 * t_long * per_tu) + per_tu * t_total, per_tu, t_long
 
 
 def answer(
@@ -144,15 +156,12 @@ def main(argv: list[str] | None = None) -> int:
         prep = prepared(ours, cache)
         pooled, wall, t_seed = answer(settings, seeds, args.segment, args.slips, cache, runs, say)
         say(f"answer: {wall:.0f} s for {t_seed:g} time units per seed")
-        plain = plain_side_by_side([replace(p, t_end=t_seed) for p in ours], cache, work)
+        plain, plain_per_tu, t_long = plain_wall(ours, t_seed, args.plain_fraction, cache, work)
         user = [replace(p, kn=USER_DECK["kn"], dt=USER_DECK["dt"]) for p in ours]
         shared = find_packing(user[0], cache) is not None  # the same packing as ours
         user_prep = prep if shared else prepared(user, cache)
-        t_long = args.plain_fraction * t_seed
-        long = plain_side_by_side([replace(p, t_end=t_long) for p in user], cache, work)
-        short = plain_side_by_side([replace(p, t_end=0.1 * t_long) for p in user], cache, work)
-        per_tu = (long - short) / (0.9 * t_long)
-        user_wall = user_prep + (short - 0.1 * t_long * per_tu) + per_tu * t_seed
+        user_run, per_tu, _ = plain_wall(user, t_seed, args.plain_fraction, cache, work)
+        user_wall = user_prep + user_run
     load_after = os.getloadavg()
     ours_total = prep + wall
     result = {
@@ -164,10 +173,11 @@ def main(argv: list[str] | None = None) -> int:
         "preparation_s": prep,
         "answer_s": wall,
         "plain_same_knobs_s": prep + plain,
+        "plain_same_knobs_s_per_time_unit": plain_per_tu,
+        "plain_measured_on_time_units": t_long,
         "user_deck": {
             **USER_DECK,
             "preparation_s": user_prep,
-            "measured_on_time_units": t_long,
             "s_per_time_unit": per_tu,
             "estimated_s": user_wall,
         },
@@ -182,7 +192,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{list(seeds)} side by side (2 MD processes on the cores throughout), dt = "
         f"{ours[0].time_step:.4g}, kn = {ours[0].kn:g}; {t_seed:g} time units per seed\n"
         f"(a) answer {ours_total:.0f} s (preparation {prep:.0f} s) against the plain deck of "
-        f"the same knobs {prep + plain:.0f} s: {result['ratio_same_knobs']:.3f}x (aim <= 1.05)\n"
+        f"the same knobs {prep + plain:.0f} s ({plain_per_tu:.3f} s per time unit measured on "
+        f"{t_long:g}): {result['ratio_same_knobs']:.3f}x (aim <= 1.05)\n"
         f"(b) against a plain deck at dt = 1e-4, kn = 2e5: {user_wall:.0f} s (preparation "
         f"{user_prep:.0f} s, {per_tu:.3f} s per time unit measured on {t_long:g}): "
         f"{result['ratio_user_deck']:.3f}x (aim < 0.75)\n"

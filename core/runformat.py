@@ -1,6 +1,6 @@
 """The one HDF5 run format that every model writes and every analysis reads.
 
-Layout of a run file (schema version 3; all quantities per unit plate length, in the
+Layout of a run file (schema version 4; all quantities per unit plate length, in the
 paper's units: lengths d_p, times sqrt(d_p/g), velocities sqrt(g d_p), stresses and forces
 m_p g/d_p):
 
@@ -25,6 +25,14 @@ m_p g/d_p):
     (len(t), len(y), classes), the contacts counted in each class of |F_t|/(mu |F_n|), the
     class edges in its attribute ``edges`` (:mod:`stickslip.core.mobilisation`: rho at any
     sliding tolerance).
+``/surface`` (optional; MD, version 4)
+    what the plate rests on, one row per contact sample (:mod:`stickslip.orchestrate.surface`):
+    ``t``, ``x`` (centres of bins along the plate), ``vx`` of shape (len(t), len(x)) (mean
+    x-velocity of the grains within the group's attribute ``depth`` of the plate's bottom),
+    ``plate_grains`` (grains touching the plate), ``plate_stuck`` (those all of whose plate
+    contacts are stuck), ``force`` (their x force on the plate per unit length: sigma) and
+    ``participation`` (the number of grains that carry the plate's x force,
+    (sum |f|)^2/sum f^2).
 ``/final_state`` (optional)
     the model's state at the end of the run, from which another run can continue (a V0
     sweep): for the PDE ``rho``, ``Delta``, ``V``; for the reduced model ``Delta``, ``V``,
@@ -37,12 +45,12 @@ was). A write that fails (a full disk, for one) removes its temporary and raises
 :class:`RunWriteError`; only a writer killed outright leaves its temporary behind, which
 :func:`remove_temporaries` clears.
 
-Version 3 adds the optional ``profiles/mobilisation``; version 2 makes ``series/t`` and
-``profiles/t``, ``profiles/y`` HDF5 dimension scales, attached to the other datasets of their
-group, so netCDF readers label the axes:
+Version 4 adds the optional ``/surface``; version 3 the optional ``profiles/mobilisation``;
+version 2 makes ``series/t`` and ``profiles/t``, ``profiles/y`` HDF5 dimension scales, attached
+to the other datasets of their group, so netCDF readers label the axes:
 ``xarray.open_dataset(RUN, group="profiles", engine="h5netcdf")`` gives ``rho(t, y)`` with
-its coordinates. Version 1 and 2 files (the same layout without the scales, without the
-mobilisation counts) are read as well.
+its coordinates. Version 1 to 3 files (the same layout without the scales, without the
+mobilisation counts, without the surface) are read as well.
 
 Strings are stored as fixed-length UTF-8 (they read back as str, in h5py and in xarray),
 and the metadata and the data carry checksums
@@ -71,8 +79,8 @@ from stickslip.core import mobilisation
 from stickslip.core.validation import ParameterError
 
 FORMAT_NAME = "stickslip-run"
-SCHEMA_VERSION = 3
-READABLE_VERSIONS = (1, 2, 3)  # 1: without dimension scales; 2: without mobilisation counts
+SCHEMA_VERSION = 4
+READABLE_VERSIONS = (1, 2, 3, 4)  # 1: no dimension scales; 2: no mobilisation; 3: no surface
 # HDF5 >= 1.10 layout: superblock, object headers and chunk indexes carry checksums
 LIBVER = ("v110", "latest")
 COMPACT_BYTES = 4096  # datasets up to this size are stored in their object header
@@ -108,6 +116,15 @@ PROFILE_FIELDS = {
     "t": ("sqrt(d_p/g)", "snapshot times"),
     "rho": ("1", "order parameter rho(t, y)"),
     "v": ("sqrt(g d_p)", "horizontal velocity v(t, y)"),
+}
+SURFACE_FIELDS = {
+    "x": ("d_p", "centre of a bin along the plate"),
+    "t": ("sqrt(d_p/g)", "sample times"),
+    "vx": ("sqrt(g d_p)", "mean x-velocity of the surface layer's grains vx(t, x)"),
+    "plate_grains": ("1", "grains touching the plate"),
+    "plate_stuck": ("1", "grains touching the plate whose every plate contact is stuck"),
+    "force": ("m_p g/d_p", "x force of the touching grains on the plate per unit length"),
+    "participation": ("1", "grains carrying the plate's x force, (sum f)^2 / sum f^2"),
 }
 MOBILISATION_FIELD = (
     "1",
@@ -195,6 +212,21 @@ class Profiles:
 
 
 @dataclass
+class Surface:
+    """The surface layer's velocity along x and the grains holding the plate, per contact
+    sample (MD; see the module docstring); ``depth`` [d_p] is the surface layer's."""
+
+    x: np.ndarray
+    t: np.ndarray
+    vx: np.ndarray
+    plate_grains: np.ndarray
+    plate_stuck: np.ndarray
+    force: np.ndarray
+    participation: np.ndarray
+    depth: float
+
+
+@dataclass
 class Run:
     """One run of any model, as stored in a run file."""
 
@@ -210,6 +242,7 @@ class Run:
     complete: bool = True
     attrs: dict = field(default_factory=dict)
     final_state: dict[str, np.ndarray] | None = None
+    surface: Surface | None = None
 
 
 def at_tolerance(run: Run, tolerance: float) -> Run:
@@ -390,6 +423,12 @@ def _file_image(run: Run) -> memoryview:
                 _write_dataset(prof, "mobilisation", run.profiles.mobilisation, *MOBILISATION_FIELD)
                 prof["mobilisation"].attrs["edges"] = mobilisation.EDGES
             _attach_scales(prof, ("t", "y"))
+        if run.surface is not None:
+            surface = h5.create_group("surface")
+            for name, (units, text) in SURFACE_FIELDS.items():
+                _write_dataset(surface, name, getattr(run.surface, name), units, text)
+            surface.attrs["depth"] = float(run.surface.depth)
+            _attach_scales(surface, ("t", "x"))
         if run.final_state is not None:
             state = h5.create_group("final_state")
             for name, value in run.final_state.items():
@@ -449,6 +488,13 @@ def read_run(path: str | os.PathLike) -> Run:
                             "stickslip's (stickslip.core.mobilisation.EDGES)"
                         )
                     profiles.mobilisation = prof["mobilisation"][()]
+            surface = None
+            if "surface" in h5:
+                group = h5["surface"]
+                surface = Surface(
+                    **{n: group[n][()] for n in SURFACE_FIELDS},
+                    depth=float(group.attrs["depth"]),
+                )
             final_state = None
             if "final_state" in h5:
                 final_state = {n: h5["final_state"][n][()] for n in h5["final_state"]}
@@ -466,6 +512,7 @@ def read_run(path: str | os.PathLike) -> Run:
                 complete=bool(top.get("complete", False)),
                 attrs={k: v for k, v in top.items() if k not in TOP_ATTRIBUTES},
                 final_state=final_state,
+                surface=surface,
             )
     except RunFileError:
         raise

@@ -3,10 +3,12 @@
 LAMMPS records the plate's series (t, x, V, sigma, F, Delta, plate height) every
 ``n_series`` steps into a ``fix vector``; after each chunk of ``n_sample`` steps this module
 reads the new rows and one sample of the per-contact forces and grain velocities, bins them by
-depth (:mod:`stickslip.orchestrate.profiles`) and, every ``samples_per_profile`` samples, stores one
-profile of rho and v. The series are per unit plate length in the paper's units (see
-:mod:`stickslip.core.runformat`): sigma is the x force of the grains on the plate over Lx (the
-plate's total x force minus the spring's), F = K Delta/Lx, Delta = Delta0 + V0 t - x.
+depth (:mod:`stickslip.orchestrate.profiles`) and, every ``samples_per_profile`` samples,
+stores one profile of rho and v; each sample also gives one row of the surface layer's velocity
+along x and of the grains holding the plate (:mod:`stickslip.orchestrate.surface`). The series
+are per unit plate length in the paper's units (see :mod:`stickslip.core.runformat`): sigma is
+the x force of the grains on the plate over Lx (the plate's total x force minus the spring's),
+F = K Delta/Lx, Delta = Delta0 + V0 t - x.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from stickslip.orchestrate.packing import Packing
 from stickslip.orchestrate.parameters import MDParameters
 from stickslip.orchestrate.profiles import DepthBins, ProfileAccumulator, ProfileRecord
 from stickslip.orchestrate.snapshot import Snapshot, take_snapshot
+from stickslip.orchestrate.surface import SurfaceRecord, surface_row
 from stickslip.orchestrate.timing import RunTiming
 
 SERIES_COLUMNS = ("t", "x", "V", "sigma", "F", "Delta", "plate_height")
@@ -109,6 +112,7 @@ class _Recorder:
         self.attrs = attrs
         self.rows: list[np.ndarray] = []
         self.profiles = ProfileRecord(bins)
+        self.surface = SurfaceRecord(p.Lx)
 
     def continue_from(self, run: Run) -> None:
         """Start from the series and profiles of ``run`` (a run being continued)."""
@@ -117,6 +121,7 @@ class _Recorder:
             np.column_stack([s.t, s.x, s.V, s.sigma, s.F, s.Delta, s.extra["plate_height"]])
         ]
         self.profiles.continue_from(run.profiles)
+        self.surface.continue_from(run.surface)
 
     def add_rows(self, window: np.ndarray, expected: int) -> None:
         """Keep the rows of ``window`` that are newer than the last kept one.
@@ -154,6 +159,7 @@ class _Recorder:
             wall_time_s=wall_time,
             complete=complete,
             attrs=dict(self.attrs),
+            surface=self.surface.surface(),
         )
 
 
@@ -288,6 +294,8 @@ def run_md(
             t = done * p.time_step
             snap = take_snapshot(eng, t)
             acc.add_snapshot(snap, p.mu)
+            if rec.surface.on:
+                rec.surface.add(t, mpi.allreduce_sum(surface_row(snap, p.Lx, p.mu)))
             if on_snapshot is not None:
                 on_snapshot(snap)
             if len(acc.times) == p.samples_per_profile or done == p.n_steps:

@@ -26,6 +26,8 @@ class Snapshot:
     x, y, radius, mass, types : ndarray
         Position [d_p], radius [d_p], mass [m_p] and type of the local atoms followed by the
         ghost atoms (type 1 grain, 2 bottom, 3 plate, 4 driver).
+    ids : ndarray of int
+        Atom IDs, in the same order (periodic images of one atom share theirs).
     n_local : int
         Number of local atoms (the first ``n_local`` entries).
     vx : ndarray
@@ -46,6 +48,7 @@ class Snapshot:
     radius: np.ndarray
     mass: np.ndarray
     types: np.ndarray
+    ids: np.ndarray
     n_local: int
     vx: np.ndarray
     first: np.ndarray
@@ -67,6 +70,18 @@ class Snapshot:
     def local_grains(self) -> np.ndarray:
         """Mask of the local atoms that are grains."""
         return self.types[: self.n_local] == GRAIN_TYPE
+
+
+def contact_forces(snap: Snapshot, Lx: float) -> tuple[np.ndarray, np.ndarray]:
+    """The x and y force of each contact on its first atom: the normal force, repulsive,
+    along the line of centres from the second atom to the first (the minimum image across
+    the periodic x boundary of length ``Lx`` [d_p]), plus the tangential force. Units: m_p g.
+    """
+    dx = snap.x[snap.first] - snap.x[snap.second]
+    dx -= Lx * np.round(dx / Lx)
+    dy = snap.y[snap.first] - snap.y[snap.second]
+    r = np.hypot(dx, dy)
+    return dx / r * snap.fn + snap.ft_x, dy / r * snap.fn + snap.ft_y
 
 
 def atom_indices(ids: np.ndarray, wanted: np.ndarray) -> np.ndarray:
@@ -94,6 +109,7 @@ def take_snapshot(engine: Engine, t: float) -> Snapshot:
         radius=engine.atoms("radius", ghosts=True),
         mass=engine.atoms("rmass", ghosts=True),
         types=engine.atoms("type", ghosts=True),
+        ids=ids,
         n_local=len(vx),
         vx=vx,
         first=first,

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from stickslip.core.grains import DRIVER_TYPE
-from stickslip.orchestrate.snapshot import Snapshot
+from stickslip.orchestrate.snapshot import Snapshot, contact_forces
 
 
 def contact_load(snap: Snapshot, cuts: np.ndarray, Lx: float) -> np.ndarray:
@@ -42,11 +42,8 @@ def contact_load(snap: Snapshot, cuts: np.ndarray, Lx: float) -> np.ndarray:
         Vertical normal stress at each cut, per unit length. Units: m_p g/d_p.
     """
     i, j = snap.first, snap.second
-    dx = snap.x[i] - snap.x[j]
-    dx -= Lx * np.round(dx / Lx)
     dy = snap.y[i] - snap.y[j]
-    r = np.hypot(dx, dy)
-    fy_first = dy / r * snap.fn + snap.ft_y  # vertical force on the first atom
+    _, fy_first = contact_forces(snap, Lx)  # the vertical force on the first atom
     upward_on_upper = np.where(dy > 0, fy_first, -fy_first)
     low = np.minimum(snap.y[i], snap.y[j])
     high = np.maximum(snap.y[i], snap.y[j])

@@ -23,7 +23,10 @@ segments, finished or not), the slips, the coefficient of variation of each slip
 with its bootstrap error, how many slips end with the deflection below m delta_*/kappa (the
 paper's claim for its MD) and the correlation of each slip's dilation with its deflection
 drop (the paper's explanation of it), and CV ~ Lx^-alpha fitted over the lengths
-(:mod:`stickslip.analysis.finite_size`).
+(:mod:`stickslip.analysis.finite_size`). A second table gives, from the segments that sampled
+the surface (:mod:`stickslip.orchestrate.surface`), each slip's extent along the layer and the
+grains that held the plate before it (:mod:`stickslip.analysis.surface_layer`), per length and
+per unit length.
 """
 
 from __future__ import annotations
@@ -39,6 +42,8 @@ from md_statistics import below_threshold, events_per_seed, keep_segments, write
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.analysis.finite_size import coefficient_of_variation, correlation, cv_scaling
+from stickslip.analysis.statistics import summarize
+from stickslip.analysis.surface_layer import surface_values
 from stickslip.campaigns.ensemble import (
     EnsembleSpec,
     extend_until_slips,
@@ -104,6 +109,41 @@ def cv_table(runs: Path, seeds: tuple[int, ...]) -> str:
     return "\n".join(lines)
 
 
+def surface_per_seed(runs: list) -> dict[str, list[list[float]]]:
+    """:func:`~stickslip.analysis.surface_layer.surface_values` of each seed's joined run
+    (NaN for slips in segments without surface rows)."""
+    per_run = [surface_values(run) for run in runs]
+    return {name: [values[name] for values in per_run] for name in per_run[0]}
+
+
+def surface_table(runs: Path, seeds: tuple[int, ...]) -> str:
+    """Per length under ``runs``: the slips with surface rows, their extent along the layer,
+    and the grains touching, stuck to and carrying the plate before a slip (mean +- standard
+    error over the slips; per unit length beside)."""
+    lines = [
+        "| Lx | slips sampled | extent (share of Lx moving at > V/2) | grains touching | "
+        "stuck | carrying (participation) | stuck per d_p |",
+        "|---" * 7 + "|",
+    ]
+    for L in LENGTHS:
+        folder = runs / f"Lx{L:g}"
+        members = [member_runs(folder, seed) for seed in seeds] if folder.is_dir() else []
+        if not (members and all(members)):
+            continue
+        values = surface_per_seed([join_segments(m) for m in members])
+        stats = {k: summarize([x for seed in v for x in seed]) for k, v in values.items()}
+        if stats["slip_extent"].n == 0:
+            continue
+        cells = [
+            f"{stats[k].mean:.3g} +- {stats[k].sem:.2g}"
+            for k in ("slip_extent", "plate_grains", "plate_stuck", "participation")
+        ]
+        stuck = stats["plate_stuck"]
+        cells.append(f"{stuck.mean / L:.3f} +- {stuck.sem / L:.2g}")
+        lines.append(f"| {L:g} | {stats['slip_extent'].n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("runs") / "md_finite_size")
@@ -115,7 +155,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--table", action="store_true", help="print the CVs, run nothing")
     args = parser.parse_args(argv)
     if args.table:
-        print(cv_table(args.runs, tuple(range(1, args.seeds + 1))))
+        seeds = tuple(range(1, args.seeds + 1))
+        print(cv_table(args.runs, seeds))
+        print()
+        print(surface_table(args.runs, seeds))
         return 0
     lengths = {L: LENGTHS[L] for L in (args.length or LENGTHS)}
     say = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731
@@ -138,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
             "dt": runs[0].parameters["dt"],
             "statistics": pooled_statistics(runs),
             "events": events,
+            "surface": surface_per_seed(runs),
             "below_m_delta_star_over_kappa": below_threshold(events, KAPPA),
             "md_wall_s": sum(run.wall_time_s for run in runs),
             "wall_s_this_call": time.perf_counter() - start,

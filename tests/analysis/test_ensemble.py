@@ -8,7 +8,7 @@ from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.analysis.slips import event_values
 from stickslip.continuum.parameters import ContinuumParameters, Noise
 from stickslip.continuum.reduced import run_reduced
-from stickslip.core.runformat import Series
+from stickslip.core.runformat import Series, Surface
 
 
 def _split(run, at: float):
@@ -63,3 +63,29 @@ def test_pooled_events_are_the_events_of_every_run():
     ]
     assert pooled["period"]["mean"] == pytest.approx(values.mean())
     assert pooled["period"]["sem"] == pytest.approx(values.std(ddof=1) / np.sqrt(values.size))
+
+
+def test_joined_segments_keep_the_surface_rows_of_the_segments_that_have_them():
+    run = run_reduced(ContinuumParameters(V0=0.03), Noise(rate=1e-4), t_end=30.0)
+    first, second = _split(run, 10.0)
+    third = type(run)(**{**second.__dict__})
+
+    def rows(t):
+        n = len(t)
+        return Surface(
+            x=np.array([1.0, 3.0]),
+            t=t,
+            vx=np.zeros((n, 2)),
+            plate_grains=np.full(n, 5),
+            plate_stuck=np.arange(n),
+            force=np.zeros(n),
+            participation=np.ones(n),
+            depth=2.0,
+        )
+
+    first.surface, third.surface = rows(np.array([0.5, 1.0])), rows(np.array([0.5]))
+    joined = join_segments([first, second, third])  # the middle segment has no rows
+    t_first, t_second = first.series.t[-1], second.series.t[-1]
+    assert joined.surface.t == pytest.approx([0.5, 1.0, t_first + t_second + 0.5])
+    assert joined.surface.plate_stuck.tolist() == [0, 1, 0]
+    assert join_segments([second]).surface is None

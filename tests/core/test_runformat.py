@@ -128,3 +128,25 @@ def test_mobilisation_counts_round_trip_and_give_rho_at_any_tolerance(tmp_path):
     assert plain.mobilisation is None and plain.rho_at(1e-9) is plain.rho
     with pytest.raises(ParameterError, match="hold rho at 1e-09 only"):
         plain.rho_at(1e-2)
+
+
+def test_the_surface_group_round_trips_with_labelled_axes(tmp_path):
+    xr = pytest.importorskip("xarray")
+    t, x = np.linspace(0, 1, 4), np.array([1.0, 3.0, 5.0])
+    surface = runformat.Surface(
+        x=x,
+        t=t,
+        vx=np.arange(12, dtype=np.float32).reshape(4, 3),
+        plate_grains=np.array([3, 4, 4, 2], np.int32),
+        plate_stuck=np.array([3, 2, 0, 2], np.int32),
+        force=np.zeros(4),
+        participation=np.array([2.5, 3.1, 1.0, 2.0], np.float32),
+        depth=2.0,
+    )
+    path = write_run(tmp_path / "run.h5", Run(**{**_run().__dict__, "surface": surface}))
+    back = load_run(path).surface
+    assert back.depth == 2.0 and back.plate_stuck.tolist() == [3, 2, 0, 2]
+    np.testing.assert_array_equal(back.vx, surface.vx)
+    group = xr.open_dataset(path, group="surface", engine="h5netcdf")
+    assert group["vx"].dims == ("t", "x") and group["plate_grains"].dims == ("t",)
+    assert load_run(write_run(tmp_path / "bare.h5", _run())).surface is None

@@ -136,6 +136,33 @@ def test_two_mpi_ranks_follow_the_serial_run(cache, packing, tmp_path):
     assert two.series.F == pytest.approx(serial.series.F, abs=1e-8)
     assert two.profiles.rho == pytest.approx(serial.profiles.rho, abs=1e-6)
     assert two.profiles.rho_at(1e-2) == pytest.approx(serial.profiles.rho_at(1e-2), abs=1e-6)
+    # the surface rows are sums over the ranks' shares
+    assert two.surface.vx == pytest.approx(serial.surface.vx, abs=1e-6, nan_ok=True)
+    assert two.surface.participation == pytest.approx(serial.surface.participation, rel=1e-5)
+    assert two.surface.plate_stuck.tolist() == serial.surface.plate_stuck.tolist()
+
+
+def test_the_surface_rows_follow_the_plate_and_its_grains(cache, packing, tmp_path):
+    """One row per contact sample; the grains touching the plate are the ones it rests on
+    (of the order of one per plate disk, Lx / 2 of them), at least as many as those stuck to
+    it; their x force on the plate is the series' sigma; the surface layer moves no faster
+    than the plate, which drags it."""
+    p = replace(SMALL, t_end=0.5, V0=0.5)
+    run = run_md_process(p, cache, tmp_path / "surface.h5")
+    surface = run.surface
+    steps = np.minimum(np.arange(1, -(-p.n_steps // p.n_sample) + 1) * p.n_sample, p.n_steps)
+    assert surface.vx.shape == (steps.size, round(p.Lx / 2))  # a row per chunk, the last short
+    assert surface.t == pytest.approx(steps * p.time_step)
+    assert np.all(surface.plate_stuck <= surface.plate_grains)
+    assert 0.2 * p.Lx / 2 < surface.plate_grains.mean() < 3 * p.Lx / 2
+    assert np.all((surface.participation >= 1) & (surface.participation <= surface.plate_grains))
+    # every contact on the plate counted: the grains' x force is the series' sigma, but for
+    # the damping, which the contact compute forms from the full step's velocities and the
+    # step from the half step's (up to 4e-5 of sigma's scale at the start, measured)
+    sigma = np.interp(surface.t, run.series.t, run.series.sigma)
+    assert surface.force == pytest.approx(sigma, abs=1e-4 * np.abs(sigma).max())
+    V_plate = np.interp(surface.t, run.series.t, run.series.V)
+    assert np.nanmean(surface.vx, axis=1).max() <= 1.2 * V_plate.max() + 0.01
 
 
 @pytest.mark.slow

@@ -18,6 +18,7 @@ def snapshot(x, y, mass, types, first, second, fn, ft_x, ft_y) -> Snapshot:
         radius=np.full(n, 0.5),
         mass=np.array(mass),
         types=np.array(types),
+        ids=np.arange(1, n + 1),
         n_local=n,
         vx=np.zeros(n),
         first=np.array(first),
