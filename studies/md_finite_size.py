@@ -17,6 +17,7 @@ load on the cores while it ran; each finished length's complete segments go to
     python studies/md_finite_size.py --runs runs/md_finite_size --out data/md_finite_size
     python studies/md_finite_size.py --length 50   # one length
     python studies/md_finite_size.py --runs data/md_finite_size --table
+    python studies/md_finite_size.py --runs data/md_finite_size --figure FIGURES/finite_size
 
 ``--table`` runs nothing: it prints, per length found under ``--runs`` (its complete
 segments, finished or not), the slips, the coefficient of variation of each slip statistic
@@ -26,7 +27,8 @@ drop (the paper's explanation of it), and CV ~ Lx^-alpha fitted over the lengths
 (:mod:`stickslip.analysis.finite_size`). A second table gives, from the segments that sampled
 the surface (:mod:`stickslip.orchestrate.surface`), each slip's extent along the layer and the
 grains that held the plate before it (:mod:`stickslip.analysis.surface_layer`), per length and
-per unit length.
+per unit length. ``--figure PATH`` prints the tables and draws them
+(:func:`stickslip.analysis.figures.finite_size.finite_size_figure`).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from pathlib import Path
 from md_statistics import below_threshold, events_per_seed, keep_segments, write_record
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
+from stickslip.analysis.figures.finite_size import finite_size_figure
 from stickslip.analysis.finite_size import coefficient_of_variation, correlation, cv_scaling
 from stickslip.analysis.statistics import summarize
 from stickslip.analysis.surface_layer import surface_values
@@ -71,33 +74,43 @@ CV_STATISTICS = ("deflection_drop", "slip_duration", "v_max", "period")
 :func:`stickslip.analysis.slips.event_values`)."""
 
 
-def cv_table(runs: Path, seeds: tuple[int, ...]) -> str:
-    """Per length under ``runs`` the slips and each statistic's CV +- its error, then
-    alpha of CV ~ Lx^-alpha per statistic where two or more lengths have slips."""
+def gathered(runs: Path, seeds: tuple[int, ...]) -> dict[float, dict]:
+    """Per length under ``runs`` whose seeds all have complete segments: each slip
+    statistic's values per seed (``events``) and the surface values (``surface``, NaN for
+    slips in segments without surface rows)."""
     found = {}
     for L in LENGTHS:
         folder = runs / f"Lx{L:g}"
         members = [member_runs(folder, seed) for seed in seeds] if folder.is_dir() else []
         if members and all(members):
-            found[L] = events_per_seed([join_segments(m) for m in members])
+            joined = [join_segments(m) for m in members]
+            found[L] = {"events": events_per_seed(joined), "surface": surface_per_seed(joined)}
+    return found
+
+
+def pooled(per_seed: list[list[float]]) -> list[float]:
+    """Every seed's values together."""
+    return [x for seed in per_seed for x in seed]
+
+
+def cv_table(found: dict[float, dict]) -> str:
+    """Per length (:func:`gathered`) the slips and each statistic's CV +- its error, then
+    alpha of CV ~ Lx^-alpha per statistic where two or more lengths have slips."""
     head = "| Lx | slips | " + " | ".join(f"CV of {k}" for k in CV_STATISTICS)
     head += " | ending below m delta_*/kappa | corr(dilation, drop), 95 % |"
     lines = [head, "|---" * (4 + len(CV_STATISTICS)) + "|"]
     cvs = {k: {} for k in CV_STATISTICS}
-    for L, events in found.items():
+    for L, values in found.items():
+        events = values["events"]
         cells = []
         for k in CV_STATISTICS:
-            values = [x for seed in events[k] for x in seed]
-            cv, se = coefficient_of_variation(values)
+            cv, se = coefficient_of_variation(pooled(events[k]))
             cvs[k][L] = (cv, se)
             cells.append(f"{cv:.2f} +- {se:.2f}")
-        n = sum(len(seed) for seed in events["slip_duration"])
+        n = len(pooled(events["slip_duration"]))
         below = below_threshold(events, KAPPA)
         cells.append(f"{below['below']} of {below['of']}")
-        pooled = {
-            k: [x for seed in events[k] for x in seed] for k in ("dilation", "deflection_drop")
-        }
-        r, low, high = correlation(pooled["dilation"], pooled["deflection_drop"])
+        r, low, high = correlation(pooled(events["dilation"]), pooled(events["deflection_drop"]))
         cells.append(f"{r:.2f} [{low:.2f}, {high:.2f}]")
         lines.append(f"| {L:g} | {n} | " + " | ".join(cells) + " |")
     if len(found) >= 2:
@@ -116,22 +129,17 @@ def surface_per_seed(runs: list) -> dict[str, list[list[float]]]:
     return {name: [values[name] for values in per_run] for name in per_run[0]}
 
 
-def surface_table(runs: Path, seeds: tuple[int, ...]) -> str:
-    """Per length under ``runs``: the slips with surface rows, their extent along the layer,
-    and the grains touching, stuck to and carrying the plate before a slip (mean +- standard
-    error over the slips; per unit length beside)."""
+def surface_table(found: dict[float, dict]) -> str:
+    """Per length (:func:`gathered`): the slips with surface rows, their extent along the
+    layer, and the grains touching, stuck to and carrying the plate before a slip (mean +-
+    standard error over the slips; the stuck ones per unit length beside)."""
     lines = [
         "| Lx | slips sampled | extent (share of Lx moving at > V/2) | grains touching | "
         "stuck | carrying (participation) | stuck per d_p |",
         "|---" * 7 + "|",
     ]
-    for L in LENGTHS:
-        folder = runs / f"Lx{L:g}"
-        members = [member_runs(folder, seed) for seed in seeds] if folder.is_dir() else []
-        if not (members and all(members)):
-            continue
-        values = surface_per_seed([join_segments(m) for m in members])
-        stats = {k: summarize([x for seed in v for x in seed]) for k, v in values.items()}
+    for L, values in found.items():
+        stats = {k: summarize(pooled(v)) for k, v in values["surface"].items()}
         if stats["slip_extent"].n == 0:
             continue
         cells = [
@@ -153,12 +161,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-rounds", type=int, default=40)
     parser.add_argument("--cache", default=None, help="packing cache")
     parser.add_argument("--table", action="store_true", help="print the CVs, run nothing")
+    parser.add_argument(
+        "--figure", type=Path, default=None, help="with the tables, draw PATH.png and PATH.pdf"
+    )
     args = parser.parse_args(argv)
-    if args.table:
-        seeds = tuple(range(1, args.seeds + 1))
-        print(cv_table(args.runs, seeds))
+    if args.table or args.figure:
+        found = gathered(args.runs, tuple(range(1, args.seeds + 1)))
+        print(cv_table(found))
         print()
-        print(surface_table(args.runs, seeds))
+        print(surface_table(found))
+        if args.figure:
+            for path in finite_size_figure(found, args.figure):
+                print(f"wrote {path}")
         return 0
     lengths = {L: LENGTHS[L] for L in (args.length or LENGTHS)}
     say = lambda text: print(text, file=sys.stderr, flush=True)  # noqa: E731

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from stickslip.analysis.figures import panels
+from stickslip.analysis.figures.finite_size import finite_size_figure, survival
 from stickslip.analysis.report import coexistence_window
 from stickslip.analysis.slips import detect_slips, slip_statistics
 from stickslip.campaigns.sweep import SweepSpec, run_sweep
@@ -85,3 +86,20 @@ def test_crosscheck_panels_go_logarithmic_only_where_a_column_is_far_off():
     assert not wants_log_axis([4.6, 8.7, 16.7])  # slip durations: a linear axis reads them
     assert not wants_log_axis([-0.2, 0.5, 10.0])  # a negative value has no log axis
     assert not wants_log_axis([])
+
+
+def test_the_finite_size_figure_draws_lengths_with_and_without_surface_rows(tmp_path):
+    rng = np.random.default_rng(1)
+    keys = ("deflection_drop", "slip_duration", "v_max", "period")
+
+    def length(n, surface):
+        found = {"events": {k: [list(rng.exponential(1.0, n))] * 2 for k in keys}}
+        if surface:
+            found["surface"] = {"slip_extent": [[0.4, 0.6]], "plate_stuck": [[30.0, 34.0]]}
+        return found
+
+    files = finite_size_figure({50.0: length(20, False), 100.0: length(12, True)}, tmp_path / "f")
+    assert sorted(f.name for f in files) == ["f.pdf", "f.png"]
+    assert all(f.stat().st_size > 1000 for f in files)
+    x, p = survival(np.array([3.0, 1.0, 2.0]))
+    assert x.tolist() == [1.0, 2.0, 3.0] and p == pytest.approx([1.0, 2 / 3, 1 / 3])
