@@ -11,10 +11,16 @@ deflection below m delta_*/kappa (the paper's delta_* = 0.25; its claim for MD),
 and the wall time; each finished scene's complete segment files (without their checkpoints)
 are copied to ``OUT/<scene>/``, an ensemble folder that ``stickslip crosscheck --md`` reads.
 ``--table`` prints the statistics of ``OUT/statistics.json`` as the Markdown table of
-docs/results.md and runs nothing.
+docs/results.md and runs nothing; ``--power`` prints, per scene, what a knob series there
+would take: each cross-check statistic's spread over single slips, its tolerance
+(:mod:`stickslip.analysis.observables`) and the slips per setting at which the equivalence
+rule could admit a setting that changes nothing
+(:func:`stickslip.analysis.equivalence.slips_to_decide`), with the simulated time that many
+slips take at the scene's mean period.
 
     python studies/md_statistics.py --runs runs/md_statistics --out data/md_statistics
     python studies/md_statistics.py --out data/md_statistics --table
+    python studies/md_statistics.py --out data/md_statistics --power
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import time
 from pathlib import Path
 
 from stickslip.analysis.ensemble import pooled_statistics
+from stickslip.analysis.equivalence import slips_to_decide
 from stickslip.analysis.observables import CROSSCHECK, get
 from stickslip.analysis.slips import event_values
 from stickslip.campaigns.ensemble import (
@@ -112,6 +119,30 @@ def markdown_table(scenes: dict) -> str:
     return "\n".join(lines)
 
 
+def power_table(scenes: dict) -> str:
+    """Per scene of a statistics record and cross-check statistic: the relative spread over
+    single slips, the tolerance, the slips per setting the equivalence rule needs to admit a
+    setting equal to the finest, and the simulated time per setting those slips take at the
+    scene's mean period (module docstring)."""
+    lines = [
+        "| scene | statistic | spread over slips (sd/mean) | tolerance | slips per setting "
+        "| time units per setting |",
+        "|---" * 6 + "|",
+    ]
+    for name, scene in scenes.items():
+        stats = scene["statistics"]
+        period = stats["period"]["mean"]
+        for observable in map(get, CROSSCHECK):
+            entry = stats[observable.key]
+            spread = entry["std"] / abs(entry["mean"])
+            n = slips_to_decide(spread, observable.tolerance)
+            lines.append(
+                f"| {name} | {observable.heading} | {spread:.2f} | {observable.tolerance:g} "
+                f"| {n:.0f} | {n * period:.0f} |"
+            )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("runs") / "md_statistics")
@@ -123,10 +154,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene", default=None, help="only this scene, V0,kappa")
     parser.add_argument("--cache", default=None, help="packing cache")
     parser.add_argument("--table", action="store_true", help="print OUT's table, run nothing")
+    parser.add_argument(
+        "--power", action="store_true", help="print the slips a knob series needs, run nothing"
+    )
     args = parser.parse_args(argv)
     record_path = args.out / "statistics.json"
-    if args.table:
-        print(markdown_table(json.loads(record_path.read_text())["scenes"]))
+    if args.table or args.power:
+        scenes = json.loads(record_path.read_text())["scenes"]
+        print(markdown_table(scenes) if args.table else power_table(scenes))
         return 0
     scenes = SCENES
     if args.scene:
