@@ -78,11 +78,13 @@ def holding_grains(run: Run, events: list[SlipEvent], window: float = 1.0) -> di
 
 
 def surface_values(run: Run, *, skip: int = 1, **detection) -> dict[str, list[float]]:
-    """Per event after the first ``skip`` (as :func:`stickslip.analysis.slips.event_values`
-    counts them; ``detection`` goes to :func:`~stickslip.analysis.slips.detect_slips`): the
-    slip's extent along the layer and the grains that held the plate before it."""
+    """Per complete event after the first ``skip`` (the events of the slip statistics
+    :func:`stickslip.analysis.slips.event_values` gives of complete slips, ``deflection_drop``
+    and ``v_max``, in their order; ``detection`` goes to
+    :func:`~stickslip.analysis.slips.detect_slips`): the slip's extent along the layer and the
+    grains that held the plate before it."""
     raise_problems([non_negative("skip", skip)])
-    events = detect_slips(run, **detection)[skip:]
+    events = [e for e in detect_slips(run, **detection)[skip:] if e.complete]
     held = holding_grains(run, events)
     return {"slip_extent": slip_extent(run, events).tolist()} | {
         name: values.tolist() for name, values in held.items()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from stickslip.analysis.slips import SlipEvent
-from stickslip.analysis.surface_layer import holding_grains, slip_extent
+from stickslip.analysis.surface_layer import holding_grains, slip_extent, surface_values
 from stickslip.core.runformat import Run, Series, Surface
 from stickslip.core.validation import ParameterError
 
@@ -17,8 +17,9 @@ def event(onset: float, end: float) -> SlipEvent:
 
 def synthetic_run(moving_bins: int, bins: int = 10, with_surface: bool = True) -> Run:
     """A plate at rest but for one slip in t in [10, 12] peaking at V = 0.2 at t = 11; the
-    surface layer's first ``moving_bins`` bins move at 0.8 V, the rest at 0.3 V. Before the
-    slip 30 grains touch the plate, 20 stuck; participation 12."""
+    surface layer's first ``moving_bins`` bins move at 0.8 V, the rest at 0.3 V. Until the
+    slip (detected from V > 0.02: t > 10.1) 30 grains touch the plate, 20 stuck;
+    participation 12."""
     t = np.arange(0.0, 20.0, 0.01)
     V = np.where(np.abs(t - 11) < 1, 0.2 * (1 - np.abs(t - 11)), 0.0)
     series = Series(t=t, x=np.zeros_like(t), V=V, sigma=-V, F=V, Delta=V)
@@ -31,13 +32,14 @@ def synthetic_run(moving_bins: int, bins: int = 10, with_surface: bool = True) -
         x=np.arange(bins) + 0.5,
         t=ts,
         vx=vx,
-        plate_grains=np.where(ts < 10, 30, 25),
-        plate_stuck=np.where(ts < 10, 20, 3),
+        plate_grains=np.where(ts < 10.1, 30, 25),
+        plate_stuck=np.where(ts < 10.1, 20, 3),
         force=np.zeros(ts.size),
-        participation=np.where(ts < 10, 12.0, 4.0),
+        participation=np.where(ts < 10.1, 12.0, 4.0),
         depth=2.0,
     )
-    return Run("md", {}, series, surface=surface if with_surface else None)
+    parameters = {"m": 20.0, "kappa": 2.7, "V0": 0.01, "V_tr": 0.02, "V_tr_off": 0.005}
+    return Run("md", parameters, series, surface=surface if with_surface else None)
 
 
 def test_the_extent_is_the_share_of_the_length_moving_with_the_plate_at_its_peak():
@@ -63,3 +65,11 @@ def test_slips_outside_the_surface_rows_are_nan_and_bad_shares_refused():
     assert np.isnan(slip_extent(synthetic_run(3), late)).all()
     with pytest.raises(ParameterError, match="share = 1.5"):
         slip_extent(synthetic_run(3), late, share=1.5)
+
+
+def test_surface_values_are_those_of_the_complete_slips_after_the_first():
+    run = synthetic_run(3)
+    values = surface_values(run, skip=0)
+    assert values["slip_extent"] == pytest.approx([3 / 9])
+    assert values["plate_stuck"] == pytest.approx([20])
+    assert surface_values(run, skip=1)["slip_extent"] == []  # its only slip is the first
