@@ -29,7 +29,10 @@ observable's tolerance (:mod:`stickslip.analysis.observables`). Every cost says 
 processes shared the cores (two, one per seed, in every part) and the load average before and
 after is printed.
 
-    python bench/bench_answer.py [--slips 20] [--json bench-answer.json]
+    python bench/bench_answer.py [--slips 20] [--json bench-answer.json] [--keep DIR]
+
+``--keep DIR`` copies the answer's segments (without their checkpoints) out of the bench's
+temporary folder, an ensemble folder that ``studies/md_finite_size.py --ensemble DIR`` reads.
 """
 
 from __future__ import annotations
@@ -49,7 +52,7 @@ from stickslip.analysis import observables
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.analysis.equivalence import equivalence
 from stickslip.campaigns.backend import as_finished
-from stickslip.campaigns.ensemble import EnsembleSpec, run_ensemble
+from stickslip.campaigns.ensemble import EnsembleSpec, keep_segments, run_ensemble
 from stickslip.orchestrate.decks import render_shear
 from stickslip.orchestrate.packing import ensure_packing, find_packing, lmp_executable
 from stickslip.orchestrate.parameters import MDParameters
@@ -140,6 +143,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--plain-fraction", type=float, default=1.0 / 3.0)
     parser.add_argument("--committed", type=Path, default=Path("data") / "md_statistics")
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument(
+        "--keep", type=Path, default=None, help="copy the answer's segments (an ensemble folder)"
+    )
     parser.add_argument("--grains", type=int, default=POINT["grains"], help="(a smoke run)")
     parser.add_argument("--Lx", type=float, default=POINT["Lx"], help="(a smoke run)")
     args = parser.parse_args(argv)
@@ -156,6 +162,8 @@ def main(argv: list[str] | None = None) -> int:
         prep = prepared(ours, cache)
         pooled, wall, t_seed = answer(settings, seeds, args.segment, args.slips, cache, runs, say)
         say(f"answer: {wall:.0f} s for {t_seed:g} time units per seed")
+        if args.keep:
+            keep_segments(runs, seeds, args.keep)
         plain, plain_per_tu, t_long = plain_wall(ours, t_seed, args.plain_fraction, cache, work)
         user = [replace(p, kn=USER_DECK["kn"], dt=USER_DECK["dt"]) for p in ours]
         shared = find_packing(user[0], cache) is not None  # the same packing as ours

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field, replace
@@ -123,6 +124,17 @@ def completed_segments(folder: str | os.PathLike, seeds: tuple[int, ...]) -> int
     """How many segments every member of the ensemble in ``folder`` has complete."""
     folder = Path(folder)
     return min(len(member_runs(folder, seed)) for seed in seeds) if folder.is_dir() else 0
+
+
+def keep_segments(folder: Path, seeds: tuple[int, ...], kept: Path) -> None:
+    """Copy an ensemble folder's record and the segments every seed has complete, not their
+    checkpoints nor a stopped segment, to ``kept``."""
+    n = completed_segments(folder, seeds)
+    segments = [segment_path(folder, seed, i) for seed in seeds for i in range(n)]
+    for source in [folder / RECORD, *segments]:
+        target = kept / source.relative_to(folder)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(source, target)
 
 
 def _check_folder(spec: EnsembleSpec, folder: Path) -> None:

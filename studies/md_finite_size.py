@@ -28,7 +28,8 @@ drop (the paper's explanation of it), and CV ~ Lx^-alpha fitted over the lengths
 the surface (:mod:`stickslip.orchestrate.surface`), each slip's extent along the layer and the
 grains that held the plate before it (:mod:`stickslip.analysis.surface_layer`), per length and
 per unit length. ``--figure PATH`` prints the tables and draws them
-(:func:`stickslip.analysis.figures.finite_size.finite_size_figure`).
+(:func:`stickslip.analysis.figures.finite_size.finite_size_figure`); ``--ensemble DIR`` prints
+the surface table of one ensemble folder of any scene (seeds 1 and 2).
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ import sys
 import time
 from pathlib import Path
 
-from md_statistics import below_threshold, events_per_seed, keep_segments, write_record
+from md_statistics import below_threshold, events_per_seed, write_record
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.analysis.figures.finite_size import finite_size_figure
@@ -50,6 +51,7 @@ from stickslip.analysis.surface_layer import surface_values
 from stickslip.campaigns.ensemble import (
     EnsembleSpec,
     extend_until_slips,
+    keep_segments,
     member_runs,
     ranks_per_member,
 )
@@ -78,14 +80,18 @@ def gathered(runs: Path, seeds: tuple[int, ...]) -> dict[float, dict]:
     """Per length under ``runs`` whose seeds all have complete segments: each slip
     statistic's values per seed (``events``) and the surface values (``surface``, NaN for
     slips in segments without surface rows)."""
-    found = {}
-    for L in LENGTHS:
-        folder = runs / f"Lx{L:g}"
-        members = [member_runs(folder, seed) for seed in seeds] if folder.is_dir() else []
-        if members and all(members):
-            joined = [join_segments(m) for m in members]
-            found[L] = {"events": events_per_seed(joined), "surface": surface_per_seed(joined)}
-    return found
+    found = {L: gathered_folder(runs / f"Lx{L:g}", seeds) for L in LENGTHS}
+    return {L: values for L, values in found.items() if values is not None}
+
+
+def gathered_folder(folder: Path, seeds: tuple[int, ...]) -> dict | None:
+    """:func:`gathered` of one ensemble folder (any scene); None unless every seed has
+    complete segments there."""
+    members = [member_runs(folder, seed) for seed in seeds] if folder.is_dir() else []
+    if not (members and all(members)):
+        return None
+    joined = [join_segments(m) for m in members]
+    return {"events": events_per_seed(joined), "surface": surface_per_seed(joined)}
 
 
 def pooled(per_seed: list[list[float]]) -> list[float]:
@@ -162,9 +168,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cache", default=None, help="packing cache")
     parser.add_argument("--table", action="store_true", help="print the CVs, run nothing")
     parser.add_argument(
+        "--ensemble", type=Path, default=None, help="print the surface table of this folder"
+    )
+    parser.add_argument(
         "--figure", type=Path, default=None, help="with the tables, draw PATH.png and PATH.pdf"
     )
     args = parser.parse_args(argv)
+    if args.ensemble is not None:  # one ensemble folder of any scene, e.g. bench_answer's
+        Lx = json.loads((args.ensemble / "ensemble.json").read_text())["settings"]["Lx"]
+        print(surface_table({Lx: gathered_folder(args.ensemble, tuple(range(1, args.seeds + 1)))}))
+        return 0
     if args.table or args.figure:
         found = gathered(args.runs, tuple(range(1, args.seeds + 1)))
         print(cv_table(found))

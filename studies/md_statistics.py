@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -36,13 +35,7 @@ from stickslip.analysis.ensemble import pooled_statistics
 from stickslip.analysis.equivalence import slips_to_decide
 from stickslip.analysis.observables import CROSSCHECK, get
 from stickslip.analysis.slips import event_values
-from stickslip.campaigns.ensemble import (
-    RECORD,
-    EnsembleSpec,
-    completed_segments,
-    extend_until_slips,
-    segment_path,
-)
+from stickslip.campaigns.ensemble import EnsembleSpec, extend_until_slips, keep_segments
 from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import git_commit
@@ -63,17 +56,6 @@ of :mod:`stickslip.analysis.observables`, under their headings)."""
 
 def scene_folder(runs: Path, V0: float, kappa: float) -> Path:
     return runs / f"V{V0:g}_kappa{kappa:g}"
-
-
-def keep_segments(folder: Path, seeds: tuple[int, ...], kept: Path) -> None:
-    """Copy an ensemble folder's record and the segments every seed has complete, not their
-    checkpoints nor a stopped segment, to ``kept``."""
-    n = completed_segments(folder, seeds)
-    segments = [segment_path(folder, seed, i) for seed in seeds for i in range(n)]
-    for source in [folder / RECORD, *segments]:
-        target = kept / source.relative_to(folder)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(source, target)
 
 
 def write_record(path: Path, script: str, argv: list[str] | None, **content) -> None:
