@@ -88,9 +88,13 @@ class StepJudgement:
         """Steps that failed no criterion."""
         return np.array([not f for f in self.failed], dtype=bool)
 
-    def removed(self) -> dict[str, int]:
-        """How many fluid steps each criterion removed (a step may fail several)."""
-        return {c: sum(c in f for f in self.failed) for c in CRITERIA}
+    def removed(self, among: np.ndarray | None = None) -> dict[str, int]:
+        """How many fluid steps each criterion removed (a step may fail several), of the
+        steps ``among`` marks (default: all)."""
+        keep = np.ones(len(self.failed), dtype=bool) if among is None else np.asarray(among)
+        return {
+            c: sum(c in f for f, k in zip(self.failed, keep, strict=True) if k) for c in CRITERIA
+        }
 
 
 def judge_steps(

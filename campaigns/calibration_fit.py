@@ -321,7 +321,9 @@ def _fit_fluid(cells: dict[str, CellSteps], sources, figs, out: Calibration, say
     if not cells:
         out.missing.update(dict.fromkeys(names, "no uniform-delta run"))
         return None
-    removed = {c: sum(s.judgement.removed()[c] for s in cells.values()) for c in cell.CRITERIA}
+    removed = {
+        c: sum(s.judgement.removed(s.held)[c] for s in cells.values()) for c in cell.CRITERIA
+    }
     fluid_steps = sum(int((s.held & s.judgement.fluid).sum()) for s in cells.values())
     kept = sum(int(s.kept.sum()) for s in cells.values())
     line = (

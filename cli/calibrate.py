@@ -137,7 +137,10 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
     )
     c.add_argument("--out", required=True, metavar="DIR", help="campaign folder (runs reused)")
     c.add_argument(
-        "--quick", action="store_true", help="a smoke version: 200 grains, short runs (minutes)"
+        "--quick",
+        action="store_true",
+        help="a smoke version: 200 grains, short runs (minutes); its cell steps are too short "
+        "to be steady, so it fits the law (mu_f, q) only and exits 1",
     )
     add_backend(c, "MD runs")
     c.add_argument("--cache", default=None, help="packing cache folder")

@@ -20,6 +20,7 @@ contact history of a restart file only into the first granular pair style of a p
 
 import math
 import multiprocessing
+import re
 import subprocess
 import sys
 import tomllib
@@ -30,7 +31,6 @@ import numpy as np
 import pytest
 
 from stickslip.core import mobilisation
-from stickslip.core.calibration_file import CONSTANT_NAMES
 from stickslip.core.runformat import SERIES_FIELDS, read_run
 from stickslip.core.validation import ParameterError
 from stickslip.orchestrate.calibration import (
@@ -252,25 +252,31 @@ def _calibrate_registered() -> bool:
 
 
 @pytest.mark.slow
-def test_a_quick_calibration_runs_and_fits_end_to_end(tmp_path):
-    """``stickslip calibrate --quick`` (200 grains; ~1 minute with its packing): three runs,
-    every constant of Eqs. 2-4 with a finite standard error in the calibration file, one
-    figure per fit; started again, it reuses every run."""
+def test_a_quick_calibration_runs_fits_what_it_can_and_says_what_it_cannot(tmp_path):
+    """``stickslip calibrate --quick`` (200 grains; ~1 minute with its packing): three runs;
+    the law's constants (mu_f, q) with finite standard errors and their figure; the cell's
+    steps of 2 time units are too short for the wall to settle within the steadiness lines
+    (analysis/cell.py: at 200 grains the wall still accelerates by 4-7 % of the applied
+    stress), so the fluid branch's constants stay undetermined, with the reason in the file,
+    the steadiness line says which criteria removed the steps, and the command exits 1.
+    Started again, it reuses every run."""
     assert _calibrate_registered()
     out, cache = tmp_path / "cal", tmp_path / "packings"
     command = [sys.executable, "-m", "stickslip.cli", "calibrate", "--quick", "--out", str(out)]
     command += ["--cache", str(cache), "--jobs", "2"]
     done = subprocess.run(command, capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stderr
     data = tomllib.loads((out / "calibration.toml").read_text())
-    assert set(data["constants"]) == set(CONSTANT_NAMES)
-    for name, entry in data["constants"].items():
+    for name in ("mu_f", "q"):
+        entry = data["constants"][name]
         assert math.isfinite(entry["value"]) and entry["standard_error"] > 0, name
         assert name in done.stdout
-    assert {"fluid_branch.png", "constitutive_law.png"} <= {
-        f.name for f in (out / "figures").iterdir()
-    }
+    assert done.returncode == 1
+    for name in ("rho_star", "delta_star", "A"):
+        assert "fluid branch" in data["undetermined"][name]["reason"], name
+    steady = re.search(r"fluid branch: (\d+) of (\d+) fluid steps in 1 cells steady", done.stderr)
+    assert steady and int(steady[1]) < 5 <= int(steady[2]), done.stderr
+    assert "constitutive_law.png" in {f.name for f in (out / "figures").iterdir()}
     runs = sorted((out / "runs").glob("*.h5"))
     assert len(runs) == 3 and all(read_run(r).complete for r in runs)
     again = subprocess.run(command, capture_output=True, text=True, timeout=900)
-    assert again.returncode == 0 and again.stderr.count("(reused)") == 3
+    assert again.returncode == done.returncode and again.stderr.count("(reused)") == 3
