@@ -71,6 +71,10 @@ def test_an_interrupted_run_goes_on_where_it_stopped(small, md_command, stop_hoo
     a, b = whole.series, joined.series
     assert np.array_equal(a.t, b.t)  # no row lost or repeated at the join
     assert np.array_equal(whole.profiles.t, joined.profiles.t)
+    # the surface rows go on from the checkpoint: one per sample, the same up to the cut
+    assert np.array_equal(whole.surface.t, joined.surface.t)
+    kept = joined.surface.t <= t_cut
+    assert np.array_equal(whole.surface.plate_stuck[kept], joined.surface.plate_stuck[kept])
     # the driver and the spring went on: Delta = Delta0 + V0 t - x holds across the join
     assert b.Delta == pytest.approx(p.Delta0 + p.V0 * b.t - b.x, abs=1e-9)
     assert b.F == pytest.approx(p.kappa * b.Delta, abs=1e-9)
