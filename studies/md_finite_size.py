@@ -138,11 +138,13 @@ def surface_per_seed(runs: list) -> dict[str, list[list[float]]]:
 def surface_table(found: dict[float, dict]) -> str:
     """Per length (:func:`gathered`): the slips with surface rows, their extent along the
     layer, and the grains touching, stuck to and carrying the plate before a slip (mean +-
-    standard error over the slips; the stuck ones per unit length beside)."""
+    standard error over the slips; the stuck ones per unit length beside), and the
+    correlations of the stuck grains and of the extent with the slip's deflection drop."""
     lines = [
         "| Lx | slips sampled | extent (share of Lx moving at > V/2) | grains touching | "
-        "stuck | carrying (participation) | stuck per d_p |",
-        "|---" * 7 + "|",
+        "stuck | carrying (participation) | stuck per d_p | corr(stuck, drop), 95 % | "
+        "corr(extent, drop), 95 % |",
+        "|---" * 9 + "|",
     ]
     for L, values in found.items():
         stats = {k: summarize(pooled(v)) for k, v in values["surface"].items()}
@@ -154,6 +156,10 @@ def surface_table(found: dict[float, dict]) -> str:
         ]
         stuck = stats["plate_stuck"]
         cells.append(f"{stuck.mean / L:.3f} +- {stuck.sem / L:.2g}")
+        drop = pooled(values["events"]["deflection_drop"])  # the same slips, in order
+        for k in ("plate_stuck", "slip_extent"):
+            r, low, high = correlation(pooled(values["surface"][k]), drop)
+            cells.append(f"{r:.2f} [{low:.2f}, {high:.2f}]")
         lines.append(f"| {L:g} | {stats['slip_extent'].n} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
