@@ -115,7 +115,8 @@ class _Recorder:
         self.surface = SurfaceRecord(p.Lx)
 
     def continue_from(self, run: Run) -> None:
-        """Start from the series and profiles of ``run`` (a run being continued)."""
+        """Start from the series, profiles and surface rows of ``run`` (a run being
+        continued)."""
         s = run.series
         self.rows = [
             np.column_stack([s.t, s.x, s.V, s.sigma, s.F, s.Delta, s.extra["plate_height"]])

@@ -72,16 +72,20 @@ class Snapshot:
         return self.types[: self.n_local] == GRAIN_TYPE
 
 
-def contact_forces(snap: Snapshot, Lx: float) -> tuple[np.ndarray, np.ndarray]:
-    """The x and y force of each contact on its first atom: the normal force, repulsive,
-    along the line of centres from the second atom to the first (the minimum image across
-    the periodic x boundary of length ``Lx`` [d_p]), plus the tangential force. Units: m_p g.
+def contact_forces(
+    snap: Snapshot, Lx: float, which: np.ndarray | slice = slice(None)
+) -> tuple[np.ndarray, np.ndarray]:
+    """The x and y force of each contact (of those ``which`` selects) on its first atom: the
+    normal force, repulsive, along the line of centres from the second atom to the first (the
+    minimum image across the periodic x boundary of length ``Lx`` [d_p]), plus the tangential
+    force. Units: m_p g.
     """
-    dx = snap.x[snap.first] - snap.x[snap.second]
+    i, j = snap.first[which], snap.second[which]
+    dx = snap.x[i] - snap.x[j]
     dx -= Lx * np.round(dx / Lx)
-    dy = snap.y[snap.first] - snap.y[snap.second]
+    dy = snap.y[i] - snap.y[j]
     r = np.hypot(dx, dy)
-    return dx / r * snap.fn + snap.ft_x, dy / r * snap.fn + snap.ft_y
+    return dx / r * snap.fn[which] + snap.ft_x[which], dy / r * snap.fn[which] + snap.ft_y[which]
 
 
 def atom_indices(ids: np.ndarray, wanted: np.ndarray) -> np.ndarray:

@@ -68,8 +68,8 @@ def plate_sums(snap: Snapshot, Lx: float, mu: float) -> np.ndarray:
         return np.zeros(PLATE_COLUMNS)
     grain = np.where(plate_first, snap.second, snap.first)[touching]
     ids, which = np.unique(snap.ids[grain], return_inverse=True)
-    fx_first, _ = contact_forces(snap, Lx)
-    on_plate = np.where(plate_first, fx_first, -fx_first)[touching]
+    fx_first, _ = contact_forces(snap, Lx, touching)  # the plate's contacts only
+    on_plate = np.where(plate_first[touching], fx_first, -fx_first)
     classes = mobilisation.mobilisation_class(snap.fn[touching], snap.ft[touching], mu)
     sliding = np.bincount(which, weights=classes >= mobilisation.SLIDING_CLASS, minlength=ids.size)
     force = np.bincount(which, weights=on_plate, minlength=ids.size)
