@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from stickslip.analysis.figures import panels
+from stickslip.analysis.figures.diagram import OFFSET, boundary_lines, diagram_figure, regime_points
 from stickslip.analysis.figures.finite_size import finite_size_figure, survival
 from stickslip.analysis.report import coexistence_window
 from stickslip.analysis.slips import detect_slips, slip_statistics
@@ -103,3 +104,36 @@ def test_the_finite_size_figure_draws_lengths_with_and_without_surface_rows(tmp_
     assert all(f.stat().st_size > 1000 for f in files)
     x, p = survival(np.array([3.0, 1.0, 2.0]))
     assert x.tolist() == [1.0, 2.0, 3.0] and p == pytest.approx([1.0, 2 / 3, 1 / 3])
+
+
+def test_the_diagram_draws_each_point_at_its_regime_and_the_boundaries_where_given(tmp_path):
+    rows = [
+        {"kappa": k, "direction": d, "V0": v, "regime": regime, "V_m": max(v, 0.2)}
+        for k in (2.7, 10.0)
+        for d, switch in (("up", 0.5), ("down", 0.2))
+        for v in (0.03, 0.1, 0.3, 1.0)
+        for regime in (("stick-slip" if v < switch else "sliding"),)
+    ]
+    fig, ax = plt.subplots()
+    regime_points(ax, rows)
+    drawn = {c.get_label(): c.get_offsets() for c in ax.collections}
+    up_filled = drawn["MD up: stick-slip"]
+    assert sorted(map(tuple, up_filled)) == sorted(
+        (v, k * OFFSET) for k in (2.7, 10.0) for v in (0.03, 0.1, 0.3)
+    )
+    assert np.allclose(sorted(drawn["MD down: sliding"][:, 0]), [0.3, 0.3, 1.0, 1.0])
+    assert (
+        np.all(drawn["MD down: sliding"][:, 1] < 10.0) and "MD up: oscillating sliding" not in drawn
+    )
+    bounds = {
+        "pde": {2.7: {"up": 0.4, "down": 0.2, "linear": 0.23}, 10.0: {"up": np.nan, "down": 0.2}}
+    }
+    boundary_lines(ax, bounds, beyond=1.0)
+    lines = {line.get_label(): line.get_xydata() for line in ax.lines}
+    assert lines["pde: down"].tolist() == [[0.2, 2.7], [0.2, 10.0]]
+    assert lines["pde: up"].tolist() == [[0.4, 2.7], [1.0, 10.0]]  # none in range: its end
+    assert [line.get_marker() for line in ax.lines].count(">") == 1
+    assert lines["pde: linear"][0].tolist() == [0.23, 2.7] and np.isnan(lines["pde: linear"][1, 0])
+    plt.close(fig)
+    files = diagram_figure(rows, bounds, tmp_path / "d")
+    assert sorted(f.name for f in files) == ["d.pdf", "d.png"]

@@ -1,0 +1,183 @@
+"""The MD's stick-slip/sliding diagram in (V0, kappa) beside the theory's.
+
+The MD sweep (:data:`MD_COMMAND`: the paper's size, kappa = 2.7, 5, 10, 20, six pulling
+speeds from 0.03 to 1, up from rest and down from the fastest point, each point continuing
+its predecessor) is read from ``--md DIR``. Beside it the PDE (Eqs. 1-6) is swept over the
+same kappas on a finer grid (:data:`PDE_V0`, both directions, the down chains from steady
+sliding) twice: with the paper's constants and with a calibration's (``--params FILE``,
+default the committed one), and each one's linear threshold of steady sliding is computed
+(no time runs). For every model and kappa the boundary per direction is the lowest V0 from
+which every point at or above it slides
+(:func:`stickslip.campaigns.crosscheck.md_sliding_threshold`); the window between the two
+is where stick-slip and sliding coexist.
+
+    python studies/md_diagram.py --md data/md_diagram/md_sweep --out data/md_diagram
+
+prints the table of docs/results.md, writes ``OUT/diagram.json`` (the boundaries, each MD
+point's row) and draws ``OUT/diagram.png``/``.pdf``
+(:func:`stickslip.analysis.figures.diagram.diagram_figure`). The PDE sweeps are resumable and
+reused (``--pde DIR``, default ``runs/md_diagram_pde``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from stickslip.analysis.figures.diagram import diagram_figure
+from stickslip.campaigns.crosscheck import (
+    column_label,
+    constants_of,
+    md_sliding_threshold,
+    model_sliding_threshold,
+)
+from stickslip.campaigns.sweep import SweepSpec, parse_range, run_sweep
+from stickslip.continuum.parameters import ContinuumParameters
+from stickslip.core.calibration_file import read_calibration
+from stickslip.core.sweeptable import read_table
+
+KAPPAS = (2.7, 5.0, 10.0, 20.0)
+MD_COMMAND = (
+    "stickslip sweep --model md --md grains=3000 Lx=100 preload=0.25 dt_factor=25 "
+    "--md-cache runs/cache --V0 0.03:1:6 --log --direction both --kappa 2.7 5 10 20 "
+    "--cycles 2 --jobs 2 --out runs/md_diagram"
+)
+"""How the MD sweep was made: dt = t_c/25, which the trade study admits for V_m (the
+regime's boundary is where V_m meets V0); 3000 grains under Lx = 100 (the paper's size:
+the trade study refuses a shorter layer at the same depth)."""
+
+PDE_V0 = "0.03:1:12"
+"""The PDE's pulling speeds (log-spaced), the MD's range at twice its density."""
+
+PDE_T_MIN = 400.0
+"""Least run length of a PDE point: near the loss of stability of sliding, oscillations
+decay over hundreds of time units."""
+
+
+def pde_sweep(constants: dict, folder: Path, jobs: int | None) -> list[dict]:
+    """The PDE's sweep over :data:`KAPPAS` at ``constants`` (over the paper's) into
+    ``folder`` (reused where finished)."""
+    spec = SweepSpec(
+        model="pde",
+        V0=tuple(float(v) for v in parse_range(PDE_V0, log=True)),
+        kappas=KAPPAS,
+        direction="both",
+        physics=constants,
+        t_min=PDE_T_MIN,
+    )
+    return run_sweep(spec, folder, jobs=jobs, progress=True)
+
+
+def boundaries(folder: Path, constants: dict | None) -> dict[float, dict]:
+    """Per kappa the sweep's ``up`` and ``down`` boundaries (the lowest V0 from which every
+    point at or above it slides; nan where none in range does), each with ``DIRECTION_below``
+    (the point below it, the highest that does not slide; nan where the boundary is the
+    lowest point), and the coexistence window; with ``constants`` (a PDE sweep: those over
+    the paper's) sliding's linear threshold ``linear`` as well."""
+    rows = read_table(folder / "sweep.csv")
+    out = {}
+    for kappa in KAPPAS:
+        found = md_sliding_threshold(folder, kappa)
+        if found is None:
+            continue
+        for direction in ("up", "down"):
+            V0 = sorted(
+                r["V0"] for r in rows if r["kappa"] == kappa and r["direction"] == direction
+            )
+            edge = found[direction]
+            below = [v for v in V0 if not math.isfinite(edge) or v < edge]
+            found[f"{direction}_below"] = below[-1] if below else math.nan
+        if constants is not None:
+            p = ContinuumParameters(**{**constants, "kappa": kappa})
+            found["linear"] = model_sliding_threshold("pde", p)
+        out[kappa] = found
+    return out
+
+
+def edge_text(found: dict, direction: str) -> str:
+    """Where a direction turns to sliding: between the last point that does not slide and
+    the first from which all do; at or below the lowest point; above the highest."""
+    edge, below = found[direction], found[f"{direction}_below"]
+    if not math.isfinite(edge):
+        return f"above {below:.3g}"
+    return f"{below:.3g} - {edge:.3g}" if math.isfinite(below) else f"<= {edge:.3g}"
+
+
+def window_text(found: dict) -> str:
+    """The V0 where the up branch stick-slips while the down branch slides."""
+    up, down = found["up"], found["down"]
+    if not math.isfinite(down):
+        return "none"
+    if not math.isfinite(up):
+        return f"{down:.3g} - above {found['up_below']:.3g}"
+    return f"{down:.3g} - {found['up_below']:.3g}" if down < up else "none"
+
+
+def table(all_boundaries: dict[str, dict[float, dict]]) -> str:
+    """Markdown: per model and kappa, where it turns to sliding going up and coming down,
+    the points where both coexist, and (the PDE) sliding's linear threshold."""
+    lines = [
+        "| model | kappa | slides going up between | slides coming down between | "
+        "both coexist at | sliding linearly stable above |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, per_kappa in all_boundaries.items():
+        for kappa, found in per_kappa.items():
+            linear = found.get("linear")
+            linear = "-" if linear is None else f"{linear:.3g}"
+            lines.append(
+                f"| {label} | {kappa:g} | {edge_text(found, 'up')} | {edge_text(found, 'down')} "
+                f"| {window_text(found)} | {linear} |"
+            )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--md", type=Path, required=True, help="the MD sweep (MD_COMMAND's)")
+    parser.add_argument("--pde", type=Path, default=Path("runs") / "md_diagram_pde")
+    parser.add_argument("--out", type=Path, default=Path("data") / "md_diagram")
+    parser.add_argument(
+        "--params", type=Path, default=Path("data") / "calibration" / "calibration.toml"
+    )
+    parser.add_argument("--jobs", type=int, default=None, help="PDE processes")
+    args = parser.parse_args(argv)
+    if not (args.md / "sweep.csv").exists():
+        print(f"error: --md {args.md}: no sweep.csv (run: {MD_COMMAND})", file=sys.stderr)
+        return 2
+    calibration = read_calibration(args.params)
+    sets = {
+        "pde (paper)": ("paper", {}),
+        column_label("pde", "calibrated", calibration): ("calibrated", constants_of(calibration)),
+    }
+    found = {"md": boundaries(args.md, None)}
+    for label, (name, constants) in sets.items():
+        folder = args.pde / name
+        pde_sweep(constants, folder, args.jobs)
+        found[label] = boundaries(folder, constants)
+    text = table(found)
+    print(text)
+    md_rows = read_table(args.md / "sweep.csv")
+    args.out.mkdir(parents=True, exist_ok=True)
+    record = {
+        "md_command": MD_COMMAND,
+        "pde_V0": PDE_V0,
+        "pde_t_min": PDE_T_MIN,
+        "params": str(args.params),
+        "constants": constants_of(calibration),
+        "boundaries": {
+            label: {f"{k:g}": v for k, v in per_kappa.items()} for label, per_kappa in found.items()
+        },
+        "md_points": md_rows,
+    }
+    (args.out / "diagram.json").write_text(json.dumps(record, indent=1, default=float))
+    drawn = diagram_figure(md_rows, found, args.out / "diagram")
+    print("wrote", args.out / "diagram.json", *drawn)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
