@@ -179,12 +179,18 @@ def z_score(model: Estimate, md: Estimate) -> float:
 
 
 def md_sliding_threshold(sweep_folder: Path, kappa: float = 2.7) -> dict | None:
-    """From an MD V0 sweep (``stickslip sweep --model md``): for each direction the lowest V0
-    from which every point of the sweep at or above it slides at ``kappa`` (a sliding regime;
-    a short point that slides below one that stick-slips does not count), and the window
-    where the up branch still stick-slips while the down branch slides (both coexist); None
-    if the sweep has no chain at ``kappa``."""
-    rows = [r for r in read_table(Path(sweep_folder) / "sweep.csv") if r["kappa"] == kappa]
+    """:func:`sweep_sliding_threshold` of an MD V0 sweep's table (``stickslip sweep --model
+    md``, ``sweep_folder/sweep.csv``)."""
+    return sweep_sliding_threshold(read_table(Path(sweep_folder) / "sweep.csv"), kappa)
+
+
+def sweep_sliding_threshold(rows: Sequence[dict], kappa: float = 2.7) -> dict | None:
+    """From the rows of V0 sweeps (any model's): for each direction the lowest V0 from which
+    every point at or above it slides at ``kappa`` (a sliding regime; a short point that
+    slides below one that stick-slips does not count; nan where the highest point does not
+    slide), and the window where the up branch still stick-slips while the down branch
+    slides (both coexist); None if the rows have no chain at ``kappa``."""
+    rows = [r for r in rows if r["kappa"] == kappa]
     if not rows:
         return None
     out = {}

@@ -8,7 +8,7 @@ sliding) twice: with the paper's constants and with a calibration's (``--params 
 default the committed one), and each one's linear threshold of steady sliding is computed
 (no time runs). For every model and kappa the boundary per direction is the lowest V0 from
 which every point at or above it slides
-(:func:`stickslip.campaigns.crosscheck.md_sliding_threshold`); the window between the two
+(:func:`stickslip.campaigns.crosscheck.sweep_sliding_threshold`); the window between the two
 is where stick-slip and sliding coexist.
 
     python studies/md_diagram.py --md data/md_diagram/md_sweep --out data/md_diagram
@@ -31,8 +31,8 @@ from stickslip.analysis.figures.diagram import diagram_figure
 from stickslip.campaigns.crosscheck import (
     column_label,
     constants_of,
-    md_sliding_threshold,
     model_sliding_threshold,
+    sweep_sliding_threshold,
 )
 from stickslip.campaigns.sweep import SweepSpec, parse_range, run_sweep
 from stickslip.continuum.parameters import ContinuumParameters
@@ -71,16 +71,15 @@ def pde_sweep(constants: dict, folder: Path, jobs: int | None) -> list[dict]:
     return run_sweep(spec, folder, jobs=jobs, progress=True)
 
 
-def boundaries(folder: Path, constants: dict | None) -> dict[float, dict]:
-    """Per kappa the sweep's ``up`` and ``down`` boundaries (the lowest V0 from which every
-    point at or above it slides; nan where none in range does), each with ``DIRECTION_below``
-    (the point below it, the highest that does not slide; nan where the boundary is the
-    lowest point), and the coexistence window; with ``constants`` (a PDE sweep: those over
-    the paper's) sliding's linear threshold ``linear`` as well."""
-    rows = read_table(folder / "sweep.csv")
+def boundaries(rows: list[dict], constants: dict | None) -> dict[float, dict]:
+    """Per kappa the ``up`` and ``down`` boundaries of sweeps (their ``rows``): the lowest V0
+    from which every point at or above it slides (nan where none in range does), each with
+    ``DIRECTION_below`` (the point below it, the highest that does not slide; nan where the
+    boundary is the lowest point), and the coexistence window; with ``constants`` (a PDE
+    sweep: those over the paper's) sliding's linear threshold ``linear`` as well."""
     out = {}
     for kappa in KAPPAS:
-        found = md_sliding_threshold(folder, kappa)
+        found = sweep_sliding_threshold(rows, kappa)
         if found is None:
             continue
         for direction in ("up", "down"):
@@ -137,7 +136,13 @@ def table(all_boundaries: dict[str, dict[float, dict]]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--md", type=Path, required=True, help="the MD sweep (MD_COMMAND's)")
+    parser.add_argument(
+        "--md",
+        type=Path,
+        nargs="+",
+        required=True,
+        help="the MD sweep (MD_COMMAND's), and any sweeps that refine it (their rows join)",
+    )
     parser.add_argument("--pde", type=Path, default=Path("runs") / "md_diagram_pde")
     parser.add_argument("--out", type=Path, default=Path("data") / "md_diagram")
     parser.add_argument(
@@ -145,25 +150,25 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--jobs", type=int, default=None, help="PDE processes")
     args = parser.parse_args(argv)
-    if not (args.md / "sweep.csv").exists():
-        print(f"error: --md {args.md}: no sweep.csv (run: {MD_COMMAND})", file=sys.stderr)
-        return 2
+    for folder in args.md:
+        if not (folder / "sweep.csv").exists():
+            print(f"error: --md {folder}: no sweep.csv (run: {MD_COMMAND})", file=sys.stderr)
+            return 2
+    md_rows = [row for folder in args.md for row in read_table(folder / "sweep.csv")]
     calibration = read_calibration(args.params)
     sets = {
         "pde (paper)": ("paper", {}),
         column_label("pde", "calibrated", calibration): ("calibrated", constants_of(calibration)),
     }
-    found = {"md": boundaries(args.md, None)}
+    found = {"md": boundaries(md_rows, None)}
     for label, (name, constants) in sets.items():
-        folder = args.pde / name
-        pde_sweep(constants, folder, args.jobs)
-        found[label] = boundaries(folder, constants)
+        found[label] = boundaries(pde_sweep(constants, args.pde / name, args.jobs), constants)
     text = table(found)
     print(text)
-    md_rows = read_table(args.md / "sweep.csv")
     args.out.mkdir(parents=True, exist_ok=True)
     record = {
         "md_command": MD_COMMAND,
+        "md_sweeps": [str(folder) for folder in args.md],
         "pde_V0": PDE_V0,
         "pde_t_min": PDE_T_MIN,
         "params": str(args.params),
