@@ -2,16 +2,19 @@
 
 The MD sweep (:data:`MD_COMMAND`: the paper's size, kappa = 2.7, 5, 10, 20, six pulling
 speeds from 0.03 to 1, up from rest and down from the fastest point, each point continuing
-its predecessor) is read from ``--md DIR``. Beside it the PDE (Eqs. 1-6) is swept over the
-same kappas on a finer grid (:data:`PDE_V0`, both directions, the down chains from steady
-sliding) twice: with the paper's constants and with a calibration's (``--params FILE``,
-default the committed one), and each one's linear threshold of steady sliding is computed
-(no time runs). For every model and kappa the boundary per direction is the lowest V0 from
-which every point at or above it slides
+its predecessor) is read from ``--md DIR``, then the sweeps that refine it between 0.246 and
+0.496, where the coarse points turn to sliding (:data:`REFINE_COMMANDS`: points of at least
+100 time units, which replace the coarse sweep's at 0.246 going up). Beside it the PDE
+(Eqs. 1-6) is swept over the same kappas on a finer grid (:data:`PDE_V0`, both directions,
+the down chains from steady sliding) twice: with the paper's constants and with a
+calibration's (``--params FILE``, default the committed one), and each one's linear
+threshold of steady sliding is computed (no time runs). For every model and kappa the
+boundary per direction is the lowest V0 from which every point at or above it slides
 (:func:`stickslip.campaigns.crosscheck.sweep_sliding_threshold`); the window between the two
 is where stick-slip and sliding coexist.
 
-    python studies/md_diagram.py --md data/md_diagram/md_sweep --out data/md_diagram
+    python studies/md_diagram.py --md data/md_diagram/md_sweep data/md_diagram/md_sweep_up \
+        data/md_diagram/md_sweep_down --out data/md_diagram
 
 prints the table of docs/results.md, writes ``OUT/diagram.json`` (the boundaries, each MD
 point's row) and draws ``OUT/diagram.png``/``.pdf``
@@ -45,9 +48,22 @@ MD_COMMAND = (
     "--md-cache runs/cache --V0 0.03:1:6 --log --direction both --kappa 2.7 5 10 20 "
     "--cycles 2 --jobs 2 --out runs/md_diagram"
 )
-"""How the MD sweep was made: dt = t_c/25, which the trade study admits for V_m (the
-regime's boundary is where V_m meets V0); 3000 grains under Lx = 100 (the paper's size:
-the trade study refuses a shorter layer at the same depth)."""
+"""How the MD sweep was made: dt = t_c/25, which the trade study admits for V_m (sliding is
+where V_m meets V0); 3000 grains under Lx = 100, the paper's size (in the trade study a
+shorter layer at the same depth slips more often). The sweep ran with the cache's absolute
+path: a point's key holds the settings, the cache folder among them, so the same command
+resumes it only with the same ``--md-cache``."""
+
+REFINE_COMMANDS = tuple(
+    "stickslip sweep --model md --md grains=3000 Lx=100 preload=0.25 dt_factor=25 "
+    f"--md-cache runs/cache --log --kappa 2.7 5 10 20 --cycles 2 --t-min 100 --jobs 1 {rest}"
+    for rest in (
+        "--V0 0.246:0.3922:3 --direction up --out runs/md_diagram_up",
+        "--V0 0.31:0.496:3 --direction down --out runs/md_diagram_down",
+    )
+)
+"""The refining sweeps (run side by side): up from rest at 0.246, down from rest at 0.496
+(where every kappa's coarse points slide both ways), at least 100 time units a point."""
 
 PDE_V0 = "0.03:1:12"
 """The PDE's pulling speeds (log-spaced), the MD's range at twice its density."""
@@ -69,6 +85,16 @@ def pde_sweep(constants: dict, folder: Path, jobs: int | None) -> list[dict]:
         t_min=PDE_T_MIN,
     )
     return run_sweep(spec, folder, jobs=jobs, progress=True)
+
+
+def joined(sweeps: list[list[dict]]) -> list[dict]:
+    """The rows of several sweeps, a later sweep's point replacing an earlier one's at the same
+    kappa, direction and V0 (to 4 significant digits): a refining sweep runs longer points."""
+    out = {}
+    for rows in sweeps:
+        for r in rows:
+            out[(r["kappa"], r["direction"], float(f"{r['V0']:.4g}"))] = r
+    return list(out.values())
 
 
 def boundaries(rows: list[dict], constants: dict | None) -> dict[float, dict]:
@@ -141,7 +167,8 @@ def main(argv: list[str] | None = None) -> int:
         type=Path,
         nargs="+",
         required=True,
-        help="the MD sweep (MD_COMMAND's), and any sweeps that refine it (their rows join)",
+        help="the MD sweep (MD_COMMAND's), then any that refine it (their points join it, "
+        "replacing its own at the same kappa, direction and V0)",
     )
     parser.add_argument("--pde", type=Path, default=Path("runs") / "md_diagram_pde")
     parser.add_argument("--out", type=Path, default=Path("data") / "md_diagram")
@@ -154,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         if not (folder / "sweep.csv").exists():
             print(f"error: --md {folder}: no sweep.csv (run: {MD_COMMAND})", file=sys.stderr)
             return 2
-    md_rows = [row for folder in args.md for row in read_table(folder / "sweep.csv")]
+    md_rows = joined([read_table(folder / "sweep.csv") for folder in args.md])
     calibration = read_calibration(args.params)
     sets = {
         "pde (paper)": ("paper", {}),
@@ -167,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)
     record = {
-        "md_command": MD_COMMAND,
+        "md_commands": [MD_COMMAND, *REFINE_COMMANDS],
         "md_sweeps": [str(folder) for folder in args.md],
         "pde_V0": PDE_V0,
         "pde_t_min": PDE_T_MIN,

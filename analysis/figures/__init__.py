@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from stickslip.analysis import load_run  # noqa: E402
 from stickslip.analysis.figures import panels  # noqa: E402
+from stickslip.analysis.figures.files import save_figure  # noqa: E402
 from stickslip.core.paper import FIGURE_KAPPAS, FIGURE_NOISES  # noqa: E402
 from stickslip.core.sweeptable import read_table  # noqa: E402
 
@@ -27,13 +28,7 @@ def _md_note(run) -> str:
 
 
 def _save(fig, folder: Path, name: str) -> list[Path]:
-    out = []
-    for ext in ("png", "pdf"):
-        path = folder / f"{name}.{ext}"
-        fig.savefig(path, dpi=130, bbox_inches="tight")
-        out.append(path)
-    plt.close(fig)
-    return out
+    return save_figure(fig, folder / name)
 
 
 def fig1(runs: Path, out: Path) -> str:

@@ -21,6 +21,7 @@ from stickslip.analysis.calibration import (
     RelaxationFit,
     SlidingProfile,
 )
+from stickslip.analysis.figures.files import save_figure
 
 T_UNIT = r"$t$ [$\sqrt{d_p/g}$]"
 
@@ -36,17 +37,9 @@ def _panels():
 
 
 def _save(fig, path: str | Path) -> list[Path]:
-    """Write the figure as PNG and PDF beside each other; close it. A ``.png`` or ``.pdf``
-    ending of ``path`` is dropped; any other dot stays in the name (``sliding-m10-V0.1``)."""
-    path = Path(path)
-    stem = path.with_suffix("") if path.suffix in (".png", ".pdf") else path
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    out = [stem.parent / f"{stem.name}{ending}" for ending in (".png", ".pdf")]
+    """The figure laid out and written (:func:`save_figure`, at 150 dpi)."""
     fig.tight_layout()
-    for p in out:
-        fig.savefig(p, dpi=150)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path, dpi=150)
 
 
 def _fit_label(fit) -> str:

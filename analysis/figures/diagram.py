@@ -14,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from stickslip.analysis.figures.files import save_figure  # noqa: E402
 from stickslip.analysis.figures.panels import V_UNIT, peak_velocity_vs_V0  # noqa: E402
 
 REGIME_MARKERS = {"stick-slip": "o", "oscillating sliding": "D", "sliding": "s"}
@@ -97,10 +98,4 @@ def diagram_figure(
     peak_velocity_vs_V0(ax_v, md_rows)
     ax_v.set_title(r"MD: $V_m$ against $V_0$, up (filled) and down (open)")
     fig.tight_layout()
-    out = []
-    for ext in ("png", "pdf"):
-        target = path.with_suffix(f".{ext}")
-        fig.savefig(target, dpi=130, bbox_inches="tight")
-        out.append(target)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)

@@ -15,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from stickslip.analysis.figures.files import save_figure  # noqa: E402
 from stickslip.analysis.finite_size import coefficient_of_variation  # noqa: E402
 from stickslip.analysis.statistics import summarize  # noqa: E402
 
@@ -91,10 +92,4 @@ def finite_size_figure(lengths: dict[float, dict], path: str | Path) -> list[Pat
             ax.text(0.5, 0.5, "no runs with surface rows", ha="center", transform=ax.transAxes)
     fig.suptitle("MD slips against the system's length (numbers: slips sampled)")
     fig.tight_layout()
-    out = []
-    for ext in ("png", "pdf"):
-        target = path.with_suffix(f".{ext}")
-        fig.savefig(target, dpi=130, bbox_inches="tight")
-        out.append(target)
-    plt.close(fig)
-    return out
+    return save_figure(fig, path)
