@@ -82,11 +82,34 @@ def convergence_table(title: str, stats: dict) -> str:
     return "\n".join(parts)
 
 
-def coexistence_window(rows: list[dict], kappa: float) -> tuple[float, float] | None:
-    """The V0 range where the up branch stick-slips and the down branch slides."""
-    up = {r["V0"]: r["regime"] for r in rows if r["kappa"] == kappa and r["direction"] == "up"}
-    down = {r["V0"]: r["regime"] for r in rows if r["kappa"] == kappa and r["direction"] == "down"}
-    both = sorted(v for v in up if up[v] == "stick-slip" and down.get(v) in SLIDING_REGIMES)
+V0_RTOL = 0.01
+"""Two sweep points at pulling speeds within this relative difference are at the same V0:
+sweeps over different ranges put their common points a rounding apart (0.3101, 0.3106)."""
+
+
+def same_V0(a: float, b: float) -> bool:
+    """Whether two sweep points' pulling speeds are the same to :data:`V0_RTOL`."""
+    return abs(a - b) <= V0_RTOL * max(abs(a), abs(b))
+
+
+def coexistence_window(
+    rows: list[dict], kappa: float, reverse: bool = False
+) -> tuple[float, float] | None:
+    """The V0 range where the up branch stick-slips and the down branch slides, the two
+    branches' points matched by :func:`same_V0` (``reverse``: where the up branch slides and
+    the down branch stick-slips, which a hysteresis does not make); None where no V0 has both.
+    """
+    up = [r for r in rows if r["kappa"] == kappa and r["direction"] == "up"]
+    down = [r for r in rows if r["kappa"] == kappa and r["direction"] == "down"]
+    first, then = (
+        (SLIDING_REGIMES, ("stick-slip",)) if reverse else (("stick-slip",), SLIDING_REGIMES)
+    )
+    both = sorted(
+        u["V0"]
+        for u in up
+        if u["regime"] in first
+        and any(same_V0(u["V0"], d["V0"]) and d["regime"] in then for d in down)
+    )
     return (both[0], both[-1]) if both else None
 
 

@@ -10,8 +10,10 @@ the down chains from steady sliding) twice: with the paper's constants and with 
 calibration's (``--params FILE``, default the committed one), and each one's linear
 threshold of steady sliding is computed (no time runs). For every model and kappa the
 boundary per direction is the lowest V0 from which every point at or above it slides
-(:func:`stickslip.campaigns.crosscheck.sweep_sliding_threshold`); the window between the two
-is where stick-slip and sliding coexist.
+(:func:`stickslip.campaigns.crosscheck.sweep_sliding_threshold`). Both coexist where, at one
+V0, the up branch stick-slips and the down branch slides (a hysteresis); the table also names
+the V0 where the branches disagree the other way round, which a hysteresis does not make
+(:func:`stickslip.analysis.report.coexistence_window`).
 
     python studies/md_diagram.py --md data/md_diagram/md_sweep data/md_diagram/md_sweep_up \
         data/md_diagram/md_sweep_down --out data/md_diagram
@@ -31,6 +33,7 @@ import sys
 from pathlib import Path
 
 from stickslip.analysis.figures.diagram import diagram_figure
+from stickslip.analysis.report import coexistence_window, same_V0
 from stickslip.campaigns.crosscheck import (
     column_label,
     constants_of,
@@ -89,19 +92,28 @@ def pde_sweep(constants: dict, folder: Path, jobs: int | None) -> list[dict]:
 
 def joined(sweeps: list[list[dict]]) -> list[dict]:
     """The rows of several sweeps, a later sweep's point replacing an earlier one's at the same
-    kappa, direction and V0 (to 4 significant digits): a refining sweep runs longer points."""
-    out = {}
+    kappa, direction and V0 (:func:`~stickslip.analysis.report.same_V0`): a refining sweep
+    runs longer points."""
+    out: list[dict] = []
     for rows in sweeps:
         for r in rows:
-            out[(r["kappa"], r["direction"], float(f"{r['V0']:.4g}"))] = r
-    return list(out.values())
+            out = [
+                o
+                for o in out
+                if (o["kappa"], o["direction"]) != (r["kappa"], r["direction"])
+                or not same_V0(o["V0"], r["V0"])
+            ]
+            out.append(r)
+    return out
 
 
 def boundaries(rows: list[dict], constants: dict | None) -> dict[float, dict]:
     """Per kappa the ``up`` and ``down`` boundaries of sweeps (their ``rows``): the lowest V0
     from which every point at or above it slides (nan where none in range does), each with
     ``DIRECTION_below`` (the point below it, the highest that does not slide; nan where the
-    boundary is the lowest point), and the coexistence window; with ``constants`` (a PDE
+    boundary is the lowest point), ``both`` and ``reversed`` (the V0 range where the up
+    branch stick-slips and the down branch slides, and the other way round; None where no
+    V0 has it); with ``constants`` (a PDE
     sweep: those over the paper's) sliding's linear threshold ``linear`` as well."""
     out = {}
     for kappa in KAPPAS:
@@ -115,6 +127,8 @@ def boundaries(rows: list[dict], constants: dict | None) -> dict[float, dict]:
             edge = found[direction]
             below = [v for v in V0 if not math.isfinite(edge) or v < edge]
             found[f"{direction}_below"] = below[-1] if below else math.nan
+        found["both"] = coexistence_window(rows, kappa)
+        found["reversed"] = coexistence_window(rows, kappa, reverse=True)
         if constants is not None:
             p = ContinuumParameters(**{**constants, "kappa": kappa})
             found["linear"] = model_sliding_threshold("pde", p)
@@ -131,14 +145,12 @@ def edge_text(found: dict, direction: str) -> str:
     return f"{below:.3g} - {edge:.3g}" if math.isfinite(below) else f"<= {edge:.3g}"
 
 
-def window_text(found: dict) -> str:
-    """The V0 where the up branch stick-slips while the down branch slides."""
-    up, down = found["up"], found["down"]
-    if not math.isfinite(down):
+def window_text(window: tuple[float, float] | None) -> str:
+    """A V0 range of :func:`~stickslip.analysis.report.coexistence_window` as text."""
+    if window is None:
         return "none"
-    if not math.isfinite(up):
-        return f"{down:.3g} - above {found['up_below']:.3g}"
-    return f"{down:.3g} - {found['up_below']:.3g}" if down < up else "none"
+    low, high = window
+    return f"{low:.3g}" if same_V0(low, high) else f"{low:.3g} - {high:.3g}"
 
 
 def table(all_boundaries: dict[str, dict[float, dict]]) -> str:
@@ -146,8 +158,9 @@ def table(all_boundaries: dict[str, dict[float, dict]]) -> str:
     the points where both coexist, and (the PDE) sliding's linear threshold."""
     lines = [
         "| model | kappa | slides going up between | slides coming down between | "
-        "both coexist at | sliding linearly stable above |",
-        "|---|---|---|---|---|---|",
+        "both coexist at (up stick-slips, down slides) | up slides, down stick-slips at | "
+        "sliding linearly stable above |",
+        "|---|---|---|---|---|---|---|",
     ]
     for label, per_kappa in all_boundaries.items():
         for kappa, found in per_kappa.items():
@@ -155,7 +168,7 @@ def table(all_boundaries: dict[str, dict[float, dict]]) -> str:
             linear = "-" if linear is None else f"{linear:.3g}"
             lines.append(
                 f"| {label} | {kappa:g} | {edge_text(found, 'up')} | {edge_text(found, 'down')} "
-                f"| {window_text(found)} | {linear} |"
+                f"| {window_text(found['both'])} | {window_text(found['reversed'])} | {linear} |"
             )
     return "\n".join(lines)
 

@@ -80,6 +80,28 @@ def test_sweep_panel_and_coexistence_window(tmp_path):
     assert coexistence_window(rows, 10.0) is None
 
 
+def test_coexistence_matches_the_branches_points_a_rounding_apart_and_tells_the_reverse():
+    def row(kappa, direction, V0, regime):
+        return {"kappa": kappa, "direction": direction, "V0": V0, "regime": regime}
+
+    rows = [
+        row(5.0, "up", 0.246, "stick-slip"),
+        row(5.0, "up", 0.3106, "stick-slip"),
+        row(5.0, "up", 0.3922, "sliding"),
+        row(5.0, "down", 0.3101, "oscillating sliding"),
+        row(5.0, "down", 0.246, "stick-slip"),
+        row(10.0, "up", 0.3106, "sliding"),
+        row(10.0, "down", 0.3101, "stick-slip"),
+        row(10.0, "down", 0.2, "sliding"),  # no up point at 0.2: no verdict there
+    ]
+    assert coexistence_window(rows, 5.0) == (0.3106, 0.3106)
+    assert coexistence_window(rows, 5.0, reverse=True) is None
+    assert coexistence_window(rows, 10.0) is None
+    assert coexistence_window(rows, 10.0, reverse=True) == (0.3106, 0.3106)
+    far = [row(5.0, "up", 0.30, "stick-slip"), row(5.0, "down", 0.31, "sliding")]
+    assert coexistence_window(far, 5.0) is None  # 3 % apart: not the same V0
+
+
 def test_crosscheck_panels_go_logarithmic_only_where_a_column_is_far_off():
     from stickslip.analysis.figures.crosscheck import wants_log_axis
 
