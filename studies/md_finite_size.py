@@ -101,7 +101,9 @@ def pooled(per_seed: list[list[float]]) -> list[float]:
 
 def cv_table(found: dict[float, dict]) -> str:
     """Per length (:func:`gathered`) the slips and each statistic's CV +- its error, then
-    alpha of CV ~ Lx^-alpha per statistic where two or more lengths have slips."""
+    alpha of CV ~ Lx^-alpha per statistic where two or more lengths have slips, with its z
+    against no finite-size effect (0) and independent regions (1/2), and from three lengths
+    on the fit's chi^2."""
     head = "| Lx | slips | " + " | ".join(f"CV of {k}" for k in CV_STATISTICS)
     head += " | ending below m delta_*/kappa | corr(dilation, drop), 95 % |"
     lines = [head, "|---" * (4 + len(CV_STATISTICS)) + "|"]
@@ -123,7 +125,11 @@ def cv_table(found: dict[float, dict]) -> str:
         cells = []
         for k in CV_STATISTICS:
             fit = cv_scaling(list(cvs[k]), *zip(*cvs[k].values(), strict=True))
-            cells.append(f"{fit.alpha:.2f} +- {fit.alpha_se:.2f} (z vs 1/2: {fit.z_half:+.1f})")
+            chi2 = f"; chi^2 {fit.chi2:.1f} on {fit.dof}" if fit.dof else ""
+            cells.append(
+                f"{fit.alpha:.2f} +- {fit.alpha_se:.2f} "
+                f"(z vs 0: {fit.z_none:+.1f}, vs 1/2: {fit.z_half:+.1f}{chi2})"
+            )
         lines.append("| alpha | | " + " | ".join(cells) + " | | |")
     return "\n".join(lines)
 
@@ -139,7 +145,11 @@ def surface_table(found: dict[float, dict]) -> str:
     """Per length (:func:`gathered`): the slips with surface rows, their extent along the
     layer, and the grains touching, stuck to and carrying the plate before a slip (mean +-
     standard error over the slips; the stuck ones per unit length beside), and the
-    correlations of the stuck grains and of the extent with the slip's deflection drop."""
+    correlations of the stuck grains and of the extent with the slip's deflection drop; from
+    two lengths on, the exponent b of each mean ~ Lx^b (the weighted log-log fit of
+    :func:`~stickslip.analysis.finite_size.cv_scaling`: b = -alpha), with its standard error."""
+    named = ("slip_extent", "plate_grains", "plate_stuck", "participation")
+    means: dict[str, dict[float, tuple[float, float]]] = {k: {} for k in named}
     lines = [
         "| Lx | slips sampled | extent (share of Lx moving at > V/2) | grains touching | "
         "stuck | carrying (participation) | stuck per d_p | corr(stuck, drop), 95 % | "
@@ -150,10 +160,9 @@ def surface_table(found: dict[float, dict]) -> str:
         stats = {k: summarize(pooled(v)) for k, v in values["surface"].items()}
         if stats["slip_extent"].n == 0:
             continue
-        cells = [
-            f"{stats[k].mean:.3g} +- {stats[k].sem:.2g}"
-            for k in ("slip_extent", "plate_grains", "plate_stuck", "participation")
-        ]
+        cells = [f"{stats[k].mean:.3g} +- {stats[k].sem:.2g}" for k in named]
+        for k in named:
+            means[k][L] = (stats[k].mean, stats[k].sem)
         stuck = stats["plate_stuck"]
         cells.append(f"{stuck.mean / L:.3f} +- {stuck.sem / L:.2g}")
         drop = pooled(values["events"]["deflection_drop"])  # the same slips, in order
@@ -161,6 +170,12 @@ def surface_table(found: dict[float, dict]) -> str:
             r, low, high = correlation(pooled(values["surface"][k]), drop)
             cells.append(f"{r:.2f} [{low:.2f}, {high:.2f}]")
         lines.append(f"| {L:g} | {stats['slip_extent'].n} | " + " | ".join(cells) + " |")
+    if len(means["plate_stuck"]) >= 2:
+        fits = {k: cv_scaling(list(v), *zip(*v.values(), strict=True)) for k, v in means.items()}
+        cells = [f"{-fits[k].alpha:.2f} +- {fits[k].alpha_se:.2f}" for k in named]
+        stuck = fits["plate_stuck"]
+        cells.append(f"{-stuck.alpha - 1:.2f} +- {stuck.alpha_se:.2f}")
+        lines.append("| b of ~ Lx^b | | " + " | ".join(cells) + " | | |")
     return "\n".join(lines)
 
 
