@@ -113,8 +113,10 @@ def boundaries(rows: list[dict], constants: dict | None) -> dict[float, dict]:
     ``DIRECTION_below`` (the point below it, the highest that does not slide; nan where the
     boundary is the lowest point), ``both`` and ``reversed`` (the V0 range where the up
     branch stick-slips and the down branch slides, and the other way round; None where no
-    V0 has it); with ``constants`` (a PDE
-    sweep: those over the paper's) sliding's linear threshold ``linear`` as well."""
+    V0 has it); with ``constants`` (a PDE sweep: those over the paper's) sliding's linear
+    threshold ``linear`` as well. ``coexistence``, the boundaries' own pair of
+    :func:`~stickslip.campaigns.crosscheck.sweep_sliding_threshold`, is kept as it comes;
+    ``both`` is the one read from the points."""
     out = {}
     for kappa in KAPPAS:
         found = sweep_sliding_threshold(rows, kappa)
