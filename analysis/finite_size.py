@@ -53,6 +53,10 @@ def coefficient_of_variation(
     return cv, float(np.std(boot, ddof=1))
 
 
+ONE_SIDED_95 = 1.6448536269514722
+"""The standard normal's 95 % quantile."""
+
+
 @dataclass(frozen=True)
 class Scaling:
     """CV ~ Lx^-alpha: the exponent with its standard error, the fit's chi^2 and degrees of
@@ -71,18 +75,34 @@ class Scaling:
     @property
     def z_half(self) -> float:
         """alpha against 1/2, independent regions, in standard errors."""
-        return (self.alpha - 0.5) / self.alpha_se
+        return self.z_against(0.5)
+
+    def z_against(self, alpha: float) -> float:
+        """The fitted alpha against ``alpha``, in standard errors."""
+        return (self.alpha - alpha) / self.alpha_se
+
+    @property
+    def upper_95(self) -> float:
+        """alpha's 95 % one-sided upper bound (normal: alpha + 1.645 standard errors)."""
+        return self.alpha + ONE_SIDED_95 * self.alpha_se
 
 
-def cv_scaling(lengths: Sequence[float], cvs: Sequence[float], errors: Sequence[float]) -> Scaling:
+def cv_scaling(
+    lengths: Sequence[float],
+    cvs: Sequence[float],
+    errors: Sequence[float],
+    quantity: str = "CV",
+) -> Scaling:
     """alpha of CV = c Lx^-alpha by weighted least squares of log CV on log Lx (the error of
-    log CV is error/CV); two lengths give the line through them (chi^2 0, no dof)."""
+    log CV is error/CV); two lengths give the line through them (chi^2 0, no dof). Any
+    positive ``quantity`` with errors fits the same way (b = -alpha of a mean ~ Lx^b); its
+    name is what a bad value's error says."""
     L, cv, e = (np.asarray(a, dtype=float) for a in (lengths, cvs, errors))
     raise_problems(
         [in_range("lengths", L.size, 2, 10**6)]
         + [positive("Lx", x) for x in L]
-        + [positive("CV", x) for x in cv]
-        + [positive("CV error", x) for x in e]
+        + [positive(quantity, x) for x in cv]
+        + [positive(f"{quantity} error", x) for x in e]
     )
     x, y, w = np.log(L), np.log(cv), (cv / e) ** 2
     design = np.column_stack([np.ones_like(x), -x])

@@ -45,7 +45,12 @@ from md_statistics import below_threshold, events_per_seed, write_record
 
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.analysis.figures.finite_size import finite_size_figure
-from stickslip.analysis.finite_size import coefficient_of_variation, correlation, cv_scaling
+from stickslip.analysis.finite_size import (
+    Scaling,
+    coefficient_of_variation,
+    correlation,
+    cv_scaling,
+)
 from stickslip.analysis.statistics import summarize
 from stickslip.analysis.surface_layer import surface_values
 from stickslip.campaigns.ensemble import (
@@ -102,8 +107,11 @@ def pooled(per_seed: list[list[float]]) -> list[float]:
 def cv_table(found: dict[float, dict]) -> str:
     """Per length (:func:`gathered`) the slips and each statistic's CV +- its error, then
     alpha of CV ~ Lx^-alpha per statistic where two or more lengths have slips, with its z
-    against no finite-size effect (0) and independent regions (1/2), and from three lengths
-    on the fit's chi^2."""
+    against no finite-size effect (0) and independent regions (1/2), from three lengths on
+    the fit's chi^2, and its 95 % one-sided upper bound; and, where the holding grains were
+    sampled at two lengths or more, the alpha they would give (b/2 of stuck grains ~ Lx^b,
+    if averaging over them set the irregularity) with each statistic's z against it (b's
+    own standard error, a tenth of alpha's here, left out)."""
     head = "| Lx | slips | " + " | ".join(f"CV of {k}" for k in CV_STATISTICS)
     head += " | ending below m delta_*/kappa | corr(dilation, drop), 95 % |"
     lines = [head, "|---" * (4 + len(CV_STATISTICS)) + "|"]
@@ -121,17 +129,32 @@ def cv_table(found: dict[float, dict]) -> str:
         r, low, high = correlation(pooled(events["dilation"]), pooled(events["deflection_drop"]))
         cells.append(f"{r:.2f} [{low:.2f}, {high:.2f}]")
         lines.append(f"| {L:g} | {n} | " + " | ".join(cells) + " |")
-    if len(found) >= 2:
-        cells = []
-        for k in CV_STATISTICS:
-            fit = cv_scaling(list(cvs[k]), *zip(*cvs[k].values(), strict=True))
-            chi2 = f"; chi^2 {fit.chi2:.1f} on {fit.dof}" if fit.dof else ""
-            cells.append(
-                f"{fit.alpha:.2f} +- {fit.alpha_se:.2f} "
-                f"(z vs 0: {fit.z_none:+.1f}, vs 1/2: {fit.z_half:+.1f}{chi2})"
-            )
-        lines.append("| alpha | | " + " | ".join(cells) + " | | |")
+    if len(found) < 2:
+        return "\n".join(lines)
+    fits = {k: scaling(cvs[k], "CV") for k in CV_STATISTICS}
+    cells = []
+    for fit in fits.values():
+        chi2 = f"; chi^2 {fit.chi2:.1f} on {fit.dof}" if fit.dof else ""
+        cells.append(
+            f"{fit.alpha:.2f} +- {fit.alpha_se:.2f} "
+            f"(z vs 0: {fit.z_none:+.1f}, vs 1/2: {fit.z_half:+.1f}{chi2})"
+        )
+    lines.append("| alpha | | " + " | ".join(cells) + " | | |")
+    bounds = [f"< {fit.upper_95:.2f}" for fit in fits.values()]
+    lines.append("| alpha, 95 % one-sided | | " + " | ".join(bounds) + " | | |")
+    stuck = surface_means(found)["plate_stuck"]
+    if len(stuck) >= 2:
+        held = -scaling(stuck, "stuck grains").alpha / 2
+        cells = [f"z {fit.z_against(held):+.1f}" for fit in fits.values()]
+        lines.append(
+            f"| vs alpha = b/2 = {held:.2f} (holding grains) | | " + " | ".join(cells) + " | | |"
+        )
     return "\n".join(lines)
+
+
+def scaling(means: dict[float, tuple[float, float]], quantity: str) -> Scaling:
+    """:func:`~stickslip.analysis.finite_size.cv_scaling` of ``{Lx: (value, error)}``."""
+    return cv_scaling(list(means), *zip(*means.values(), strict=True), quantity=quantity)
 
 
 def surface_per_seed(runs: list) -> dict[str, list[list[float]]]:
@@ -141,6 +164,22 @@ def surface_per_seed(runs: list) -> dict[str, list[list[float]]]:
     return {name: [values[name] for values in per_run] for name in per_run[0]}
 
 
+SURFACE_MEANS = ("slip_extent", "plate_grains", "plate_stuck", "participation")
+"""The surface rows' per-slip values averaged per length."""
+
+
+def surface_means(found: dict[float, dict]) -> dict[str, dict[float, tuple[float, float]]]:
+    """Per surface value of :data:`SURFACE_MEANS`, ``{Lx: (mean, standard error)}`` over the
+    slips with surface rows, for the lengths that have any."""
+    means: dict[str, dict[float, tuple[float, float]]] = {k: {} for k in SURFACE_MEANS}
+    for L, values in found.items():
+        stats = {k: summarize(pooled(values["surface"][k])) for k in SURFACE_MEANS}
+        if stats["slip_extent"].n:
+            for k in SURFACE_MEANS:
+                means[k][L] = (stats[k].mean, stats[k].sem)
+    return means
+
+
 def surface_table(found: dict[float, dict]) -> str:
     """Per length (:func:`gathered`): the slips with surface rows, their extent along the
     layer, and the grains touching, stuck to and carrying the plate before a slip (mean +-
@@ -148,8 +187,7 @@ def surface_table(found: dict[float, dict]) -> str:
     correlations of the stuck grains and of the extent with the slip's deflection drop; from
     two lengths on, the exponent b of each mean ~ Lx^b (the weighted log-log fit of
     :func:`~stickslip.analysis.finite_size.cv_scaling`: b = -alpha), with its standard error."""
-    named = ("slip_extent", "plate_grains", "plate_stuck", "participation")
-    means: dict[str, dict[float, tuple[float, float]]] = {k: {} for k in named}
+    means = surface_means(found)
     lines = [
         "| Lx | slips sampled | extent (share of Lx moving at > V/2) | grains touching | "
         "stuck | carrying (participation) | stuck per d_p | corr(stuck, drop), 95 % | "
@@ -157,24 +195,22 @@ def surface_table(found: dict[float, dict]) -> str:
         "|---" * 9 + "|",
     ]
     for L, values in found.items():
-        stats = {k: summarize(pooled(v)) for k, v in values["surface"].items()}
-        if stats["slip_extent"].n == 0:
+        if L not in means["plate_stuck"]:
             continue
-        cells = [f"{stats[k].mean:.3g} +- {stats[k].sem:.2g}" for k in named]
-        for k in named:
-            means[k][L] = (stats[k].mean, stats[k].sem)
-        stuck = stats["plate_stuck"]
-        cells.append(f"{stuck.mean / L:.3f} +- {stuck.sem / L:.2g}")
+        cells = [f"{means[k][L][0]:.3g} +- {means[k][L][1]:.2g}" for k in SURFACE_MEANS]
+        stuck, stuck_se = means["plate_stuck"][L]
+        cells.append(f"{stuck / L:.3f} +- {stuck_se / L:.2g}")
         drop = pooled(values["events"]["deflection_drop"])  # the same slips, in order
         for k in ("plate_stuck", "slip_extent"):
             r, low, high = correlation(pooled(values["surface"][k]), drop)
             cells.append(f"{r:.2f} [{low:.2f}, {high:.2f}]")
-        lines.append(f"| {L:g} | {stats['slip_extent'].n} | " + " | ".join(cells) + " |")
+        n = summarize(pooled(values["surface"]["slip_extent"])).n
+        lines.append(f"| {L:g} | {n} | " + " | ".join(cells) + " |")
     if len(means["plate_stuck"]) >= 2:
-        fits = {k: cv_scaling(list(v), *zip(*v.values(), strict=True)) for k, v in means.items()}
-        cells = [f"{-fits[k].alpha:.2f} +- {fits[k].alpha_se:.2f}" for k in named]
-        stuck = fits["plate_stuck"]
-        cells.append(f"{-stuck.alpha - 1:.2f} +- {stuck.alpha_se:.2f}")
+        fits = {k: scaling(v, k.replace("_", " ")) for k, v in means.items()}
+        cells = [f"{-fits[k].alpha:.2f} +- {fits[k].alpha_se:.2f}" for k in SURFACE_MEANS]
+        stuck_fit = fits["plate_stuck"]
+        cells.append(f"{-stuck_fit.alpha - 1:.2f} +- {stuck_fit.alpha_se:.2f}")
         lines.append("| b of ~ Lx^b | | " + " | ".join(cells) + " | | |")
     return "\n".join(lines)
 

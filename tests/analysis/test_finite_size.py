@@ -26,6 +26,16 @@ def test_a_cv_falling_as_one_over_the_square_root_of_the_length_gives_alpha_one_
     assert fit.dof == 2 and abs(fit.z_half) < 1e-6 and fit.z_none > 10
     flat = cv_scaling(lengths, np.full(4, 0.6), np.full(4, 0.03))
     assert flat.alpha == pytest.approx(0.0, abs=1e-9) and abs(flat.z_half) > 5
+    assert flat.z_against(flat.alpha + flat.alpha_se) == pytest.approx(-1.0)
+    assert flat.upper_95 == pytest.approx(flat.alpha + 1.645 * flat.alpha_se, rel=1e-4)
+
+
+def test_a_count_growing_with_the_length_gives_its_exponent_and_is_named_when_bad():
+    lengths = np.array([50.0, 100.0, 200.0])
+    grains = 0.5 * lengths**0.88
+    assert -cv_scaling(lengths, grains, 0.02 * grains, "stuck grains").alpha == pytest.approx(0.88)
+    with pytest.raises(ParameterError, match="stuck grains error"):
+        cv_scaling(lengths, grains, [1.0, 0.0, 1.0], "stuck grains")
 
 
 def test_too_few_slips_or_lengths_are_refused():
