@@ -92,6 +92,22 @@ def same_V0(a: float, b: float) -> bool:
     return abs(a - b) <= V0_RTOL * max(abs(a), abs(b))
 
 
+def joined_sweeps(sweeps: list[list[dict]]) -> list[dict]:
+    """The rows of several sweeps, a later sweep's point replacing an earlier one's at the same
+    kappa, direction and V0 (:func:`same_V0`): a refining sweep runs longer points."""
+    out: list[dict] = []
+    for rows in sweeps:
+        for r in rows:
+            out = [
+                o
+                for o in out
+                if (o["kappa"], o["direction"]) != (r["kappa"], r["direction"])
+                or not same_V0(o["V0"], r["V0"])
+            ]
+            out.append(r)
+    return out
+
+
 def coexistence_window(
     rows: list[dict], kappa: float, reverse: bool = False
 ) -> tuple[float, float] | None:

@@ -33,7 +33,7 @@ import sys
 from pathlib import Path
 
 from stickslip.analysis.figures.diagram import diagram_figure
-from stickslip.analysis.report import coexistence_window, same_V0
+from stickslip.analysis.report import coexistence_window, joined_sweeps, same_V0
 from stickslip.campaigns.crosscheck import (
     column_label,
     constants_of,
@@ -88,23 +88,6 @@ def pde_sweep(constants: dict, folder: Path, jobs: int | None) -> list[dict]:
         t_min=PDE_T_MIN,
     )
     return run_sweep(spec, folder, jobs=jobs, progress=True)
-
-
-def joined(sweeps: list[list[dict]]) -> list[dict]:
-    """The rows of several sweeps, a later sweep's point replacing an earlier one's at the same
-    kappa, direction and V0 (:func:`~stickslip.analysis.report.same_V0`): a refining sweep
-    runs longer points."""
-    out: list[dict] = []
-    for rows in sweeps:
-        for r in rows:
-            out = [
-                o
-                for o in out
-                if (o["kappa"], o["direction"]) != (r["kappa"], r["direction"])
-                or not same_V0(o["V0"], r["V0"])
-            ]
-            out.append(r)
-    return out
 
 
 def boundaries(rows: list[dict], constants: dict | None) -> dict[float, dict]:
@@ -196,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         if not (folder / "sweep.csv").exists():
             print(f"error: --md {folder}: no sweep.csv (run: {MD_COMMAND})", file=sys.stderr)
             return 2
-    md_rows = joined([read_table(folder / "sweep.csv") for folder in args.md])
+    md_rows = joined_sweeps([read_table(folder / "sweep.csv") for folder in args.md])
     calibration = read_calibration(args.params)
     sets = {
         "pde (paper)": ("paper", {}),

@@ -7,7 +7,7 @@ import pytest
 from stickslip.analysis.figures import panels
 from stickslip.analysis.figures.diagram import OFFSET, boundary_lines, diagram_figure, regime_points
 from stickslip.analysis.figures.finite_size import finite_size_figure, survival
-from stickslip.analysis.report import coexistence_window
+from stickslip.analysis.report import coexistence_window, joined_sweeps
 from stickslip.analysis.slips import detect_slips, slip_statistics
 from stickslip.campaigns.sweep import SweepSpec, run_sweep
 from stickslip.continuum.parameters import ContinuumParameters, Noise
@@ -100,6 +100,15 @@ def test_coexistence_matches_the_branches_points_a_rounding_apart_and_tells_the_
     assert coexistence_window(rows, 10.0, reverse=True) == (0.3106, 0.3106)
     far = [row(5.0, "up", 0.30, "stick-slip"), row(5.0, "down", 0.31, "sliding")]
     assert coexistence_window(far, 5.0) is None  # 3 % apart: not the same V0
+    refined = [row(5.0, "up", 0.3101, "sliding"), row(5.0, "up", 0.27, "stick-slip")]
+    joined = joined_sweeps([rows, refined])
+    # the refining sweep's 0.3101 replaces the coarse 0.3106 of that branch alone
+    assert len(joined) == len(rows) + 1 and joined[-2:] == refined
+    assert coexistence_window(joined, 5.0) is None
+    assert [r["V0"] for r in joined if r["kappa"] == 5.0 and r["direction"] == "down"] == [
+        0.3101,
+        0.246,
+    ]
 
 
 def test_crosscheck_panels_go_logarithmic_only_where_a_column_is_far_off():
