@@ -82,10 +82,11 @@ def surface_values(run: Run, *, skip: int = 1, **detection) -> dict[str, list[fl
     :func:`stickslip.analysis.slips.event_values` gives of complete slips, ``deflection_drop``
     and ``v_max``, in their order; ``detection`` goes to
     :func:`~stickslip.analysis.slips.detect_slips`): the slip's extent along the layer and the
-    grains that held the plate before it."""
+    grains that held the plate before it, with the slip's ``onset`` time."""
     raise_problems([non_negative("skip", skip)])
     events = [e for e in detect_slips(run, **detection)[skip:] if e.complete]
     held = holding_grains(run, events)
-    return {"slip_extent": slip_extent(run, events).tolist()} | {
-        name: values.tolist() for name, values in held.items()
-    }
+    return {
+        "onset": [e.onset for e in events],
+        "slip_extent": slip_extent(run, events).tolist(),
+    } | {name: values.tolist() for name, values in held.items()}

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -168,13 +169,23 @@ SURFACE_MEANS = ("slip_extent", "plate_grains", "plate_stuck", "participation")
 """The surface rows' per-slip values averaged per length."""
 
 
-def surface_means(found: dict[float, dict]) -> dict[str, dict[float, tuple[float, float]]]:
+def surface_means(
+    found: dict[float, dict], onsets: tuple[float, float] = (0.0, math.inf)
+) -> dict[str, dict[float, tuple[float, float]]]:
     """Per surface value of :data:`SURFACE_MEANS`, ``{Lx: (mean, standard error)}`` over the
-    slips with surface rows, for the lengths that have any."""
+    slips with surface rows whose onset lies in ``onsets`` [sqrt(d_p/g)], for the lengths
+    that have more than one."""
     means: dict[str, dict[float, tuple[float, float]]] = {k: {} for k in SURFACE_MEANS}
     for L, values in found.items():
-        stats = {k: summarize(pooled(values["surface"][k])) for k in SURFACE_MEANS}
-        if stats["slip_extent"].n:
+        onset = pooled(values["surface"]["onset"])
+        inside = [onsets[0] <= t < onsets[1] for t in onset]
+        stats = {
+            k: summarize(
+                [x for x, keep in zip(pooled(values["surface"][k]), inside, strict=True) if keep]
+            )
+            for k in SURFACE_MEANS
+        }
+        if stats["slip_extent"].n > 1:
             for k in SURFACE_MEANS:
                 means[k][L] = (stats[k].mean, stats[k].sem)
     return means
@@ -186,7 +197,8 @@ def surface_table(found: dict[float, dict]) -> str:
     standard error over the slips; the stuck ones per unit length beside), and the
     correlations of the stuck grains and of the extent with the slip's deflection drop; from
     two lengths on, the exponent b of each mean ~ Lx^b (the weighted log-log fit of
-    :func:`~stickslip.analysis.finite_size.cv_scaling`: b = -alpha), with its standard error."""
+    :func:`~stickslip.analysis.finite_size.cv_scaling`: b = -alpha), with its standard error
+    and, from three lengths on, the fit's chi^2."""
     means = surface_means(found)
     lines = [
         "| Lx | slips sampled | extent (share of Lx moving at > V/2) | grains touching | "
@@ -208,10 +220,49 @@ def surface_table(found: dict[float, dict]) -> str:
         lines.append(f"| {L:g} | {n} | " + " | ".join(cells) + " |")
     if len(means["plate_stuck"]) >= 2:
         fits = {k: scaling(v, k.replace("_", " ")) for k, v in means.items()}
-        cells = [f"{-fits[k].alpha:.2f} +- {fits[k].alpha_se:.2f}" for k in SURFACE_MEANS]
-        stuck_fit = fits["plate_stuck"]
-        cells.append(f"{-stuck_fit.alpha - 1:.2f} +- {stuck_fit.alpha_se:.2f}")
+
+        def cell(fit: Scaling, shift: float = 0.0) -> str:
+            chi2 = f" (chi^2 {fit.chi2:.1f} on {fit.dof})" if fit.dof else ""
+            return f"{-fit.alpha + shift:.2f} +- {fit.alpha_se:.2f}{chi2}"
+
+        cells = [cell(fits[k]) for k in SURFACE_MEANS] + [cell(fits["plate_stuck"], -1.0)]
         lines.append("| b of ~ Lx^b | | " + " | ".join(cells) + " | | |")
+    return "\n".join(lines)
+
+
+def settling_table(found: dict[float, dict]) -> str:
+    """Per length, the grains stuck to the plate per unit length and the slips' extent over
+    the slips of each seed's first segment (the first :data:`T_SEGMENT` after the packing's
+    preparation) against those of the later segments, with the difference in standard
+    errors; then b of stuck grains ~ Lx^b over the later slips alone. Whether the layer
+    still settles under shear in the first segment."""
+    first = surface_means(found, (0.0, T_SEGMENT))
+    later = surface_means(found, (T_SEGMENT, math.inf))
+    lines = [
+        "| Lx | stuck per d_p: first segment | later | z | extent: first segment | later | z |",
+        "|---" * 7 + "|",
+    ]
+    for L in found:
+        if L not in first["plate_stuck"] or L not in later["plate_stuck"]:
+            continue
+        cells = []
+        for key, per in (("plate_stuck", L), ("slip_extent", 1.0)):
+            (a, ea), (b, eb) = first[key][L], later[key][L]
+            z = (a - b) / math.hypot(ea, eb)
+            cells += [
+                f"{a / per:.3f} +- {ea / per:.2g}",
+                f"{b / per:.3f} +- {eb / per:.2g}",
+                f"{z:+.1f}",
+            ]
+        lines.append(f"| {L:g} | " + " | ".join(cells) + " |")
+    if len(later["plate_stuck"]) >= 2:
+        fit = scaling(later["plate_stuck"], "stuck grains")
+        chi2 = f" (chi^2 {fit.chi2:.1f} on {fit.dof})" if fit.dof else ""
+        lengths = ", ".join(f"{L:g}" for L in later["plate_stuck"])
+        lines.append(
+            f"| b of stuck ~ Lx^b, later slips (Lx = {lengths}) | "
+            f"{-fit.alpha:.2f} +- {fit.alpha_se:.2f}{chi2} | | | | | |"
+        )
     return "\n".join(lines)
 
 
@@ -240,6 +291,8 @@ def main(argv: list[str] | None = None) -> int:
         print(cv_table(found))
         print()
         print(surface_table(found))
+        print()
+        print(settling_table(found))
         if args.figure:
             for path in finite_size_figure(found, args.figure):
                 print(f"wrote {path}")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from stickslip.analysis.slips import SlipEvent
+from stickslip.analysis.slips import SlipEvent, detect_slips
 from stickslip.analysis.surface_layer import holding_grains, slip_extent, surface_values
 from stickslip.core.runformat import Run, Series, Surface
 from stickslip.core.validation import ParameterError
@@ -72,4 +72,5 @@ def test_surface_values_are_those_of_the_complete_slips_after_the_first():
     values = surface_values(run, skip=0)
     assert values["slip_extent"] == pytest.approx([3 / 9])
     assert values["plate_stuck"] == pytest.approx([20])
+    assert values["onset"] == pytest.approx([e.onset for e in detect_slips(run) if e.complete])
     assert surface_values(run, skip=1)["slip_extent"] == []  # its only slip is the first
