@@ -80,6 +80,8 @@ def settings(Lx: float) -> dict:
 CV_STATISTICS = ("deflection_drop", "slip_duration", "v_max", "period")
 """The per-slip values whose spread the table follows (keys of
 :func:`stickslip.analysis.slips.event_values`)."""
+COMPLETE_STATISTICS = ("deflection_drop", "slip_duration", "v_max")
+"""Those of complete slips, in the order of the surface values (each slip's onset known)."""
 
 
 def gathered(runs: Path, seeds: tuple[int, ...]) -> dict[float, dict]:
@@ -234,8 +236,9 @@ def settling_table(found: dict[float, dict]) -> str:
     """Per length, the grains stuck to the plate per unit length and the slips' extent over
     the slips of each seed's first segment (the first :data:`T_SEGMENT` after the packing's
     preparation) against those of the later segments, with the difference in standard
-    errors; then b of stuck grains ~ Lx^b over the later slips alone. Whether the layer
-    still settles under shear in the first segment."""
+    errors; then alpha of CV ~ Lx^-alpha for the complete slips' statistics and b of stuck
+    grains ~ Lx^b, over the later slips alone. Whether the layer still settles under shear
+    in the first segment, and whether the verdicts stand without it."""
     first = surface_means(found, (0.0, T_SEGMENT))
     later = surface_means(found, (T_SEGMENT, math.inf))
     lines = [
@@ -255,6 +258,21 @@ def settling_table(found: dict[float, dict]) -> str:
                 f"{z:+.1f}",
             ]
         lines.append(f"| {L:g} | " + " | ".join(cells) + " |")
+    cvs: dict[str, dict[float, tuple[float, float]]] = {k: {} for k in COMPLETE_STATISTICS}
+    for L, values in found.items():
+        late = [t >= T_SEGMENT for t in pooled(values["surface"]["onset"])]
+        for k in COMPLETE_STATISTICS:
+            kept = [x for x, keep in zip(pooled(values["events"][k]), late, strict=True) if keep]
+            if len(kept) >= 3:
+                cvs[k][L] = coefficient_of_variation(kept)
+    cells = []
+    for k in COMPLETE_STATISTICS:
+        if len(cvs[k]) >= 2:
+            fit = scaling(cvs[k], "CV")
+            counts = "/".join(f"{L:g}" for L in cvs[k])
+            cells.append(f"{k}: {fit.alpha:.2f} +- {fit.alpha_se:.2f} (Lx = {counts})")
+    if cells:
+        lines.append("| alpha of CV, later slips | " + "; ".join(cells) + " | | | | | |")
     if len(later["plate_stuck"]) >= 2:
         fit = scaling(later["plate_stuck"], "stuck grains")
         chi2 = f" (chi^2 {fit.chi2:.1f} on {fit.dof})" if fit.dof else ""
