@@ -15,6 +15,13 @@ settings alike), for the interval to settle it either way at the measured differ
 significance test ("within one standard error of the finest") is no such rule: a setting
 that changes nothing passes it only as often as chance allows, and fewer slips make it
 looser.
+
+**Pairs** (:func:`paired_equivalence`): when each slip of the setting has a partner at the
+finest, its next slip from the same saved state (:mod:`stickslip.analysis.branched`), the
+difference is taken pair by pair, d = mean(x)/mean(x_0) - 1 with its error from the pairs'
+scatter, and the interval uses Student's t on n - 1 degrees of freedom. Partners that are
+alike (correlation r) make the interval narrower: sqrt(2 (1 - r)) times the independent one at
+the same number of slips on each side.
 """
 
 from __future__ import annotations
@@ -22,7 +29,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from scipy.stats import norm
+import numpy as np
+from scipy.stats import norm, t
 
 from stickslip.core.validation import positive, raise_problems
 
@@ -96,7 +104,41 @@ def equivalence(
     )
     d = value / finest - 1.0
     s = math.hypot(sem / finest, value * finest_sem / finest**2)
-    z = float(norm.ppf(1.0 - (1.0 - confidence) / 2.0))
+    return _verdict(d, s, float(norm.ppf(1.0 - (1.0 - confidence) / 2.0)), tolerance)
+
+
+def paired_equivalence(
+    values, finest_values, tolerance: float, confidence: float = CONFIDENCE
+) -> Equivalence:
+    r"""The rule for paired slips (module docstring): ``values[i]`` of the setting and
+    ``finest_values[i]`` at the finest from one state. With d = mean(x)/mean(x_0) - 1, each
+    pair's linearised share u_i = (x_i - (1 + d) x_{0,i})/mean(x_0) gives the error
+    s_d = std(u)/sqrt(n), and the interval is d +- t_{0.95, n-1} s_d.
+
+    Raises
+    ------
+    ParameterError
+        Unequal lengths, fewer than 3 pairs, a tolerance not positive or a finest mean of 0.
+    """
+    x, x0 = np.asarray(values, dtype=float), np.asarray(finest_values, dtype=float)
+    n = len(x)
+    raise_problems(
+        [
+            positive("tolerance", tolerance),
+            None if len(x0) == n else f"values: {n} against {len(x0)} finest; valid: pairs",
+            None if n >= 3 else f"pairs = {n}: valid >= 3",
+        ]
+    )
+    mean0 = float(x0.mean())
+    raise_problems([positive("|finest mean|", abs(mean0))])
+    d = float(x.mean()) / mean0 - 1.0
+    u = (x - (1.0 + d) * x0) / mean0
+    s = float(u.std(ddof=1)) / math.sqrt(n)
+    return _verdict(d, s, float(t.ppf(1.0 - (1.0 - confidence) / 2.0, n - 1)), tolerance)
+
+
+def _verdict(d: float, s: float, z: float, tolerance: float) -> Equivalence:
+    """The verdict for a relative difference ``d`` with error ``s`` and interval d +- z s."""
     low, high = d - z * s, d + z * s
     if -tolerance < low and high < tolerance:
         return Equivalence(d, low, high, tolerance, ADMITTED, 1.0)

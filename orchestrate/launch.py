@@ -51,7 +51,15 @@ LAUNCHER_PID = "STICKSLIP_LAUNCHER_PID"  # set for the ranks by a launcher when 
 HOOK_WAIT_S = 120.0  # longest wait for the stop signal to come back to rank 0 [s]
 RESTART_EVERY = 200_000  # steps between checkpoints: ~16 time units at the default dt
 # parameters that a run from a saved state takes from it: the packing, the plate, the spring
-KEPT_FROM_STATE = (*MDParameters.PACKING_FIELDS, "kappa", "preload", "Delta_start")
+STEP_FIELDS = ("dt", "dt_factor")
+"""The packing's fields a run from a saved state may change: the time step (the deck resets the
+step counter there; only the packing's preparation, which that run does not repeat, used it)."""
+KEPT_FROM_STATE = (
+    *(f for f in MDParameters.PACKING_FIELDS if f not in STEP_FIELDS),
+    "kappa",
+    "preload",
+    "Delta_start",
+)
 
 
 def trajectory_path(out: Path) -> Path:

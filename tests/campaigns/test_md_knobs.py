@@ -13,9 +13,11 @@ from stickslip.analysis.equivalence import (
     REFUSED,
     UNDECIDED,
     equivalence,
+    paired_equivalence,
     slips_to_decide,
 )
 from stickslip.campaigns.md_answers import cheapest_equivalent, choose_knobs
+from stickslip.core.validation import ParameterError
 
 
 def row(knob, knob_value, observable, value, sem, cost):
@@ -66,6 +68,51 @@ def test_the_rule_admits_a_setting_that_changes_nothing_as_often_as_its_confiden
         for _ in range(500)
     ]
     assert verdicts.count(REFUSED) == 0 and verdicts.count(ADMITTED) >= 0.98 * 500
+
+
+def _pairs(rng, n, shift, correlation, spread=0.3, mean=80.0):
+    """n pairs of slips of relative spread ``spread`` and the given correlation, the setting's
+    shifted by ``shift`` (relative) from the finest's."""
+    common = rng.normal(size=n)
+    own = rng.normal(size=(2, n))
+    a, b = np.sqrt(correlation), np.sqrt(1.0 - correlation)
+    finest = mean * (1.0 + spread * (a * common + b * own[0]))
+    setting = mean * (1.0 + shift) * (1.0 + spread * (a * common + b * own[1]))
+    return setting, finest
+
+
+def test_paired_slips_alike_decide_where_as_many_independent_ones_cannot(rng):
+    """30 pairs of spread 0.3 correlated at 0.95: the paired interval is about sqrt(2 x 0.05)
+    = 0.32 of the independent one, inside +-10 %; the same slips taken as independent leave
+    the setting undecided."""
+    setting, finest = _pairs(rng, 30, 0.0, 0.95)
+    paired = paired_equivalence(setting, finest, 0.1)
+    sem = lambda x: x.std(ddof=1) / math.sqrt(len(x))  # noqa: E731
+    unpaired = equivalence(setting.mean(), sem(setting), finest.mean(), sem(finest), 0.1)
+    assert paired.verdict == ADMITTED and unpaired.verdict == UNDECIDED
+    assert (paired.high - paired.low) < 0.45 * (unpaired.high - unpaired.low)
+
+
+def test_paired_slips_two_tolerances_off_are_refused_and_few_are_undecided(rng):
+    setting, finest = _pairs(rng, 30, 0.2, 0.95)
+    assert paired_equivalence(setting, finest, 0.1).verdict == REFUSED
+    setting, finest = _pairs(rng, 5, 0.0, 0.3)
+    found = paired_equivalence(setting, finest, 0.1)
+    assert found.verdict == UNDECIDED and found.more_slips > 1
+
+
+def test_paired_rule_never_refuses_a_setting_that_changes_nothing(rng):
+    """At 40 pairs correlated at 0.9 (errors about 0.2 of the tolerance) an equal setting is
+    admitted in nearly every study: Student's t keeps the interval honest at few pairs."""
+    verdicts = [paired_equivalence(*_pairs(rng, 40, 0.0, 0.9), 0.1).verdict for _ in range(300)]
+    assert verdicts.count(REFUSED) == 0 and verdicts.count(ADMITTED) >= 0.95 * 300
+
+
+def test_paired_rule_refuses_bad_input_naming_it():
+    with pytest.raises(ParameterError, match="pairs = 2"):
+        paired_equivalence([1.0, 2.0], [1.0, 2.0], 0.1)
+    with pytest.raises(ParameterError, match="3 against 4 finest"):
+        paired_equivalence([1.0, 2.0, 3.0], [1.0, 2.0, 3.0, 4.0], 0.1)
 
 
 ROWS = [

@@ -1,0 +1,118 @@
+"""The time step by branched pairs: is dt = t_c/25 the finest's (t_c/50) equal, slip by slip?
+
+Two scenes, each from two states (seeds 1 and 2):
+
+* ``paper``: the paper's point, 3000 grains, Lx = 100, kappa = 2.7, m = 20, kn = 2e5, V0 =
+  0.01, from the final states of ``data/md_finite_size/Lx100`` (400 time units sheared at
+  V0 = 0.03, dt = t_c/50); reference segments of 80 time units (about a period);
+* ``cheap``: the trade study's base (docs/md.md, "MD: speed for accuracy"), 750 grains,
+  Lx = 25, kappa = 10, V0 = 0.1, from its packings sheared for 30 time units first (past the
+  preloaded spring's jump); reference segments of 15 time units.
+
+A reference chain at dt = t_c/50 runs in segments; from each segment's end a branch at
+dt = t_c/25 runs to its next complete slip (:mod:`stickslip.campaigns.branched`). The two next
+slips from each shared state are a pair (:mod:`stickslip.analysis.branched`), and the
+equivalence rule for pairs (:func:`stickslip.analysis.equivalence.paired_equivalence`) says,
+per statistic, whether t_c/25 is admitted at the default tolerance. Resumable: the same
+command again reads what finished and resumes what stopped.
+
+    python studies/md_branched.py --scene paper --runs runs/md_branched --pairs 16
+    python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --pairs 40
+    python studies/md_branched.py --scene paper --runs runs/md_branched --table [--json F]
+    python studies/md_branched.py --runs runs/md_branched --keep data/md_branched/paper
+
+``--keep DIR`` runs nothing: it copies the complete runs (and the last reference segment's
+restart file of each member) to DIR and writes the table's record there (``branched.json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+from stickslip.campaigns.branched import BranchSpec, keep_members, run_members, study_table
+from stickslip.core.runformat import RunFileError, read_run
+from stickslip.orchestrate.jobs import MDJob, run_job
+from stickslip.orchestrate.parameters import MDParameters
+
+ROOT = Path(__file__).resolve().parents[1]
+SEEDS = (1, 2)
+CHEAP = {
+    "grains": 750,
+    "Lx": 25.0,
+    "m": 20.0,
+    "kappa": 10.0,
+    "preload": 0.25,
+    "V_tr": 0.05,
+    "V_tr_off": 0.005,
+    "V0": 0.1,
+    "t_end": 30.0,
+}
+"""The cheap scene's start runs (with ``seed``): the trade study's stick-slip scene."""
+
+SCENES = {
+    "paper": BranchSpec(knob="dt_factor", value=25.0, settings={"V0": 0.01}),
+    "cheap": BranchSpec(knob="dt_factor", value=25.0, t_segment=15.0, t_branch=12.0, t_extend=8.0),
+}
+"""Each scene's study: t_c/25 branched from a t_c/50 chain."""
+
+
+def starts(scene: str, runs: Path, cache: str | None) -> dict[str, str]:
+    """Each member's start state: the paper scene's committed ones; the cheap scene's run
+    into ``runs/seedS-start.h5`` if not there yet."""
+    if scene == "paper":
+        return {
+            f"seed{s}": str(ROOT / f"data/md_finite_size/Lx100/seed{s}/segment001.h5")
+            for s in SEEDS
+        }
+    found = {}
+    for s in SEEDS:
+        path = runs / f"seed{s}-start.h5"
+        try:
+            ready = read_run(path).complete
+        except (RunFileError, OSError):
+            ready = False
+        if not ready:
+            runs.mkdir(parents=True, exist_ok=True)
+            parameters = asdict(MDParameters(**CHEAP, seed=s))
+            run_job(MDJob(out=str(path), parameters=parameters, cache=cache), f"start {s}")
+        found[f"seed{s}"] = str(path)
+    return found
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scene", choices=sorted(SCENES), default="paper")
+    parser.add_argument("--runs", required=True, help="the members' folder")
+    parser.add_argument("--cache", help="the packing cache (the cheap scene's start runs)")
+    parser.add_argument("--pairs", type=int, default=16, help="branch points per member")
+    parser.add_argument("--table", action="store_true", help="print the pairs' table, run nothing")
+    parser.add_argument("--json", help="with --table: write the pairs and verdicts here")
+    parser.add_argument("--keep", help="copy the complete runs and the record here, run nothing")
+    args = parser.parse_args(argv)
+    spec = SCENES[args.scene]
+    runs = Path(args.runs).resolve()
+    members = [f"seed{s}" for s in SEEDS]
+    if args.keep:
+        copied = keep_members(runs, members, args.keep)
+        args.json = str(Path(args.keep) / "branched.json")
+        print(f"{len(copied)} files copied to {args.keep}")
+        runs = Path(args.keep)
+    if args.table or args.keep:
+        text, record = study_table(spec, runs, members)
+        print(text)
+        if args.json:
+            record["scene"] = {"name": args.scene, "spec": asdict(spec), "seeds": SEEDS}
+            Path(args.json).write_text(json.dumps(record, indent=1))
+        return 0
+    found = starts(args.scene, runs, args.cache)
+    done = run_members(spec, runs, found, args.pairs, say=lambda text: print(text, flush=True))
+    print(json.dumps(done))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

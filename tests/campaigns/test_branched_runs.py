@@ -1,0 +1,70 @@
+"""Branched pairs (campaigns/branched.py) on the small scene: a reference chain from a saved
+state, a branch from each segment's end with only the time step changed, and the same call
+again running nothing."""
+
+import pytest
+
+from stickslip.campaigns.branched import (
+    BranchSpec,
+    branch_path,
+    keep_members,
+    member_points,
+    reference_path,
+    run_member,
+)
+from stickslip.core.runformat import read_run
+from stickslip.core.validation import ParameterError
+from stickslip.orchestrate.jobs import MDJob, run_job
+
+
+def test_only_a_knob_a_saved_state_takes_is_branched():
+    with pytest.raises(ParameterError, match="knob = 'kn' cannot be branched"):
+        BranchSpec(knob="kn", value=5e4)
+    with pytest.raises(ParameterError, match="settings hold 'dt_factor': the study sets it"):
+        BranchSpec(knob="dt_factor", value=25.0, settings={"dt_factor": 30.0})
+
+
+def test_a_branch_starts_from_the_reference_state_with_only_the_step_changed(
+    tmp_path, small, small_cache
+):
+    from dataclasses import asdict, replace
+
+    start = tmp_path / "start.h5"
+    run_job(
+        MDJob(out=str(start), parameters=asdict(replace(small, t_end=0.2)), cache=str(small_cache))
+    )
+    spec = BranchSpec(
+        knob="dt_factor",
+        value=25.0,
+        settings={"V0": 0.02},
+        t_segment=0.2,
+        t_branch=0.1,
+        max_parts=1,
+        cache=str(small_cache),
+    )
+    member = tmp_path / "member"
+    assert run_member(spec, str(member), str(start), 1) == 3  # one more: no slip after the point
+    first, point = (read_run(reference_path(member, k)) for k in (0, 1))
+    branched = read_run(branch_path(member, spec.branch_name, 0, 0))
+    assert first.parameters["V0"] == 0.02 and point.parameters["V0"] == 0.02
+    assert branched.parameters["dt"] == pytest.approx(2.0 * point.parameters["dt"], rel=1e-12)
+    assert branched.attrs["from_state"] == str(reference_path(member, 0))
+    assert branched.attrs["contact_history_restored"] == pytest.approx(1.0, abs=1e-6)
+    # both sides start from the point's state: the deflection carries over to both
+    assert branched.series.Delta[0] == pytest.approx(first.series.Delta[-1], abs=1e-9)
+    assert point.series.Delta[0] == pytest.approx(first.series.Delta[-1], abs=1e-9)
+    stamps = {p: p.stat().st_mtime_ns for p in member.rglob("*.h5")}
+    run_member(spec, str(member), str(start), 1)  # everything there: read, not run
+    assert {p: p.stat().st_mtime_ns for p in member.rglob("*.h5")} == stamps
+    points, cost = member_points(spec, member)
+    assert len(points) == 2 and points[1][1] is None  # no branch from the second point
+    assert cost["dt_factor25"]["time"] == pytest.approx(0.1, rel=1e-3)
+    kept = keep_members(tmp_path, ["member"], tmp_path / "kept")
+    names = sorted(str(p.relative_to(tmp_path / "kept")) for p in kept)
+    assert [n for n in names if n.endswith(".h5")] == [
+        "member/dt_factor25/from000/part0.h5",
+        *(f"member/reference/segment{k:03d}.h5" for k in range(3)),
+    ]
+    assert [n for n in names if n.endswith(".restart")] == [
+        n for n in names if n.startswith("member/reference/segment002.h5.")
+    ] and len(names) == 5
