@@ -269,12 +269,25 @@ def _cost(runs: list[Run]) -> dict:
     }
 
 
+def _lag_one(differences: np.ndarray, lengths: list[int]) -> float:
+    """The lag-one correlation of successive pairs' differences within each member (pooled
+    over the members): near 0 when the pairs are independent, as the rule takes them."""
+    a, b, start = [], [], 0
+    for n in lengths:
+        own = differences[start : start + n]
+        a += list(own[:-1])
+        b += list(own[1:])
+        start += n
+    return float(np.corrcoef(a, b)[0, 1]) if len(a) >= 3 else math.nan
+
+
 def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -> tuple[str, dict]:
     """The paired verdicts of a branched study in ``root`` (its members by name): a line per
     statistic with the pairs, both means, the paired relative difference and its 90 %
     interval at the default tolerance (``wait`` at the period's), the pairs' correlation, the
     pairs and the independent slips per setting it would take to decide at that difference
-    and at none; and the record (every pair, the verdicts, the costs)."""
+    and at none, the lag-one correlation of successive differences; and the record (every
+    pair, the verdicts, the costs)."""
     reference, branched, record = [], [], {"members": {}}
     for name in members:
         points, cost = member_points(spec, Path(root) / name)
@@ -293,8 +306,8 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
         f"{spec.knob} = {spec.value:g} branched from the finest at {len(reference)} pairs "
         f"({per_member})",
         "| statistic | reference | branch | paired difference, 90 % interval | verdict | r "
-        "| pairs to decide | independent slips per setting at r = 0 |",
-        "|---|---|---|---|---|---|---|---|",
+        "| pairs to decide | independent slips per setting at r = 0 | lag one |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     record["verdicts"] = {}
     for name in PAIRED:
@@ -307,12 +320,14 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
         found = paired_equivalence(x, x0, tolerance)
         r = float(np.corrcoef(x, x0)[0, 1])
         spread = float(x0.std(ddof=1) / abs(x0.mean()))
+        lag = _lag_one(x - x0, [len(m["kept"]) for m in record["members"].values()])
         need = len(x) * found.more_slips
         record["verdicts"][name] = {
             **asdict(found),
             "pairs": len(x),
             "correlation": r,
             "relative_std": spread,
+            "lag_one": lag,
             "pairs_to_decide": need,
             "independent_slips_per_setting": slips_to_decide(spread, tolerance),
         }
@@ -322,7 +337,7 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
             f"| {found.difference:+.3f} [{found.low:+.3f}, {found.high:+.3f}] against "
             f"+-{tolerance:g} | {found.verdict} | {r:.2f} | "
             f"{'-' if found.verdict != UNDECIDED else f'{need:.0f}'} "
-            f"| {slips_to_decide(spread, tolerance):.0f} |"
+            f"| {slips_to_decide(spread, tolerance):.0f} | {lag:+.2f} |"
         )
     costs = [m["cost"] for m in record["members"].values()]
     ref_s = sum(c["reference"]["wall_s"] for c in costs) / sum(

@@ -13,24 +13,28 @@ A reference chain at dt = t_c/50 runs in segments; from each segment's end a bra
 dt = t_c/25 runs to its next complete slip (:mod:`stickslip.campaigns.branched`). The two next
 slips from each shared state are a pair (:mod:`stickslip.analysis.branched`), and the
 equivalence rule for pairs (:func:`stickslip.analysis.equivalence.paired_equivalence`) says,
-per statistic, whether t_c/25 is admitted at the default tolerance. Resumable: the same
+per statistic, whether t_c/25 is admitted at the default tolerance. ``--dt-factor 35``
+branches t_c/35 from the same reference chain (only the branches run). Resumable: the same
 command again reads what finished and resumes what stopped.
 
     python studies/md_branched.py --scene paper --runs runs/md_branched --pairs 16
     python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --pairs 40
+    python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --dt-factor 35
     python studies/md_branched.py --scene paper --runs runs/md_branched --table [--json F]
     python studies/md_branched.py --runs runs/md_branched --keep data/md_branched/paper
 
 ``--keep DIR`` runs nothing: it copies the complete runs (and the last reference segment's
-restart file of each member) to DIR and writes the table's record there (``branched.json``).
+restart file of each member; the cheap scene's start runs without theirs) to DIR and writes
+the table's record there (``branched-dt_factor25.json``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from stickslip.campaigns.branched import BranchSpec, keep_members, run_members, study_table
@@ -89,16 +93,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", required=True, help="the members' folder")
     parser.add_argument("--cache", help="the packing cache (the cheap scene's start runs)")
     parser.add_argument("--pairs", type=int, default=16, help="branch points per member")
+    parser.add_argument(
+        "--dt-factor",
+        type=float,
+        default=25.0,
+        help="the branches' dt = t_c/DT_FACTOR (25: the MD's largest; the reference's is 50)",
+    )
     parser.add_argument("--table", action="store_true", help="print the pairs' table, run nothing")
     parser.add_argument("--json", help="with --table: write the pairs and verdicts here")
     parser.add_argument("--keep", help="copy the complete runs and the record here, run nothing")
     args = parser.parse_args(argv)
-    spec = SCENES[args.scene]
+    spec = replace(SCENES[args.scene], value=args.dt_factor)
     runs = Path(args.runs).resolve()
     members = [f"seed{s}" for s in SEEDS]
     if args.keep:
         copied = keep_members(runs, members, args.keep)
-        args.json = str(Path(args.keep) / "branched.json")
+        for start in sorted(runs.glob("seed*-start.h5")):  # the cheap scene's, for the record
+            copied.append(Path(args.keep) / start.name)
+            shutil.copyfile(start, copied[-1])
+        args.json = str(Path(args.keep) / f"branched-{spec.branch_name}.json")
         print(f"{len(copied)} files copied to {args.keep}")
         runs = Path(args.keep)
     if args.table or args.keep:
