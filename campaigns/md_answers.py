@@ -28,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
+from stickslip.analysis.branched import PAIRED
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
-from stickslip.analysis.equivalence import ADMITTED, UNDECIDED, Equivalence
+from stickslip.analysis.equivalence import ADMITTED, UNDECIDED, Equivalence, paired_equivalence
 from stickslip.analysis.equivalence import equivalence as test_equivalence
 from stickslip.analysis.observables import default_tolerances, get, measured_by
 from stickslip.analysis.slips import event_values
@@ -136,13 +137,65 @@ def cheapest_equivalent(
     return {"value": best, **found[best], "undecided": undecided}
 
 
+PAIRED_STAND_IN = {"period": "wait"}
+"""What a branched pair compares for a statistic it has no value of: the wait from the shared
+state to the next onset for the period (:mod:`stickslip.analysis.branched`)."""
+
+
+def paired_evidence(
+    records: list[dict], knob: str, observable: str, tolerance: float
+) -> dict[float, dict]:
+    """Per setting of ``knob`` in the branched-pairs ``records``
+    (:func:`stickslip.campaigns.branched.study_table`'s, with their scene): ``cost_ratio``
+    (the mean over the records of its cost per time unit over the reference's) and
+    ``verdicts``, (scene, :class:`~stickslip.analysis.equivalence.Equivalence`, pairs) per
+    record, the paired rule at ``tolerance``; empty for a statistic the pairs do not
+    compare."""
+    name = PAIRED_STAND_IN.get(observable, observable)
+    if name not in PAIRED:
+        return {}
+    found: dict[float, dict] = {}
+    for record in records:
+        spec = record["scene"]["spec"]
+        if spec["knob"] != knob:
+            continue
+        branch = f"{spec['knob']}{spec['value']:g}"
+        members = record["members"].values()
+        x0 = [p[name] for m in members for p in m["reference"]]
+        x = [p[name] for m in members for p in m[branch]]
+        if len(x) < 3:
+            continue
+        entry = found.setdefault(float(spec["value"]), {"costs": [], "verdicts": []})
+        entry["costs"].append(record["cost_ratio"])
+        verdict = paired_equivalence(x, x0, tolerance)
+        entry["verdicts"].append((record["scene"]["name"], verdict, len(x)))
+    for entry in found.values():
+        entry["cost_ratio"] = float(np.mean(entry.pop("costs")))
+    return found
+
+
+def _paired_text(entry: dict) -> str:
+    """The branched pairs' verdicts on one setting, in words."""
+    per_scene = ", ".join(
+        f"the {scene} scene's {n} pairs {verdict.text()}" for scene, verdict, n in entry["verdicts"]
+    )
+    return f"by branched pairs ({entry['cost_ratio']:.2f}x its cost): {per_scene}"
+
+
 def choose_knobs(
-    rows: list[dict], question: str, tolerance: float | None = None
+    rows: list[dict],
+    question: str,
+    tolerance: float | None = None,
+    paired: list[dict] | None = None,
 ) -> tuple[dict, str]:
     """The cheapest ``dt_factor``, ``kn`` and ``depth`` (grains per d_p of length) that the
     equivalence rule admits for the statistic asked for at ``tolerance`` (default
     :data:`DEFAULT_TOLERANCES`'s); returns them and the reason, which names the study row that
-    admits each and the cheaper settings the table could not decide on."""
+    admits each and the cheaper settings the table could not decide on.
+
+    ``paired``: records of branched-pairs studies (:func:`paired_evidence`). A setting they
+    hold that is cheaper than the table's choice is taken when the paired rule admits it in
+    every record (at every point measured), and named in the reason either way."""
     name = measured_by(question)
     if not any(r["observable"] == name for r in rows):
         raise ParameterError([f"question = {question!r}: the MD trade table has no rows for it"])
@@ -167,6 +220,20 @@ def choose_knobs(
             )
         for value, entry in sorted(best["undecided"].items()):
             text += f"; {knob} = {value:g} {entry['equivalence'][name].text()}"
+        cheaper = {
+            v: e
+            for v, e in paired_evidence(paired or [], knob, name, tolerances[name]).items()
+            if e["cost_ratio"] < best["cost_ratio"]
+        }
+        admitted = [
+            v for v, e in cheaper.items() if all(q.verdict == ADMITTED for _, q, _ in e["verdicts"])
+        ]
+        if admitted:
+            value = min(admitted, key=lambda v: cheaper[v]["cost_ratio"])
+            chosen[knob] = value
+            text = f"{knob} = {value:g}: admitted {_paired_text(cheaper[value])}; {text}"
+        for value in sorted(set(cheaper) - set(admitted)):
+            text += f"; {knob} = {value:g} {_paired_text(cheaper[value])}"
         why.append(text)
     return chosen, "; ".join(why)
 

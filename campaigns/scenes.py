@@ -59,7 +59,12 @@ from stickslip.campaigns.tradeoff import (
 )
 from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.keys import content_key
-from stickslip.core.resources import scene_file, shipped_crosscheck, shipped_table
+from stickslip.core.resources import (
+    scene_file,
+    shipped_branched,
+    shipped_crosscheck,
+    shipped_table,
+)
 from stickslip.core.tradetable import parse_settings, read_table
 from stickslip.core.validation import ParameterError, in_range, one_of, positive, raise_problems
 from stickslip.orchestrate.parameters import BOX_LENGTH
@@ -346,8 +351,9 @@ def stand_in_for_md(scene: Scene, record: dict | None = None) -> tuple[Choice | 
 
 
 def _md_choice(scene: Scene, why_not_continuum: str = "") -> Choice:
-    """MD's knobs for the scene: the cheapest time step and stiffness the MD trade table
-    cannot tell from the finest, under the scene's own ``[md]`` settings."""
+    """MD's knobs for the scene: the cheapest time step, stiffness and depth the equivalence
+    rule admits on the MD trade table and the branched pairs (``md_branched_*.json``), under
+    the scene's own ``[md]`` settings."""
     grains = (
         ""
         if needs(scene.question) != GRAINS
@@ -358,8 +364,9 @@ def _md_choice(scene: Scene, why_not_continuum: str = "") -> Choice:
     )
     with as_file(shipped_table(MD_TABLE)) as path:
         rows = read_table(path)
+    paired = [json.loads(f.read_text()) for f in shipped_branched()]
     try:
-        knobs, why = choose_knobs(rows, scene.question, scene.tolerance)
+        knobs, why = choose_knobs(rows, scene.question, scene.tolerance, paired)
     except ParameterError:
         knobs, why = {}, f"the MD trade table does not measure {scene.question}: default knobs"
     if "depth" in knobs:  # grains per d_p of length: the scene's length holds the layer

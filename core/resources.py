@@ -22,6 +22,15 @@ def shipped_table(name: str = TRADE_TABLE) -> Traversable:
     return files("stickslip.data") / "tradeoff" / name
 
 
+def shipped_branched() -> list[Traversable]:
+    """The committed records of the branched-pairs studies (``md_branched_*.json`` beside the
+    trade tables: :func:`stickslip.campaigns.branched.study_table`'s, with their scene)."""
+    folder = files("stickslip.data") / "tradeoff"
+    return sorted(
+        (f for f in folder.iterdir() if f.name.startswith("md_branched_")), key=lambda f: f.name
+    )
+
+
 def shipped_crosscheck() -> Traversable:
     """The committed cross-check of the theory against the MD (``crosscheck.json``)."""
     return files("stickslip.data") / "crosscheck" / "crosscheck.json"

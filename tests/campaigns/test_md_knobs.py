@@ -165,3 +165,33 @@ def test_the_slips_to_decide_make_the_interval_as_wide_as_the_room_left_by_the_d
     assert found.high == pytest.approx(0.1, rel=1e-9)  # the interval just reaches the tolerance
     assert slips_to_decide(0.2, 0.1, difference=0.05) == pytest.approx(4 * n)  # half the room
     assert math.isinf(slips_to_decide(0.2, 0.1, difference=0.1))
+
+
+def _record(scene, value, reference, branch, cost_ratio=0.5):
+    """A branched-pairs record (campaigns.branched.study_table's) of ``wait`` values."""
+    return {
+        "scene": {"name": scene, "spec": {"knob": "dt_factor", "value": value}},
+        "members": {
+            "seed1": {
+                "reference": [{"wait": w} for w in reference],
+                f"dt_factor{value:g}": [{"wait": w} for w in branch],
+            }
+        },
+        "cost_ratio": cost_ratio,
+    }
+
+
+def test_branched_pairs_admit_a_cheaper_step_only_where_every_point_admits_it(rng):
+    """The table's own evidence stops at dt_factor 35 for the period; pairs of waits alike
+    to 1 % at two points take 25, and one point 30 % off keeps 35, the reason naming both."""
+    reference = rng.uniform(40.0, 120.0, 30)
+    alike = reference * (1.0 + rng.normal(0.0, 0.01, 30))
+    both = [_record("paper", 25.0, reference, alike), _record("cheap", 25.0, reference, alike)]
+    knobs, why = choose_knobs(ROWS, "period", 0.1, both)
+    assert knobs["dt_factor"] == 25.0
+    assert why.startswith("dt_factor = 25: admitted by branched pairs (0.50x its cost)")
+    assert "the paper scene's 30 pairs admitted" in why and "the cheap scene's 30 pairs" in why
+    off = [both[0], _record("cheap", 25.0, reference, 1.3 * alike)]
+    knobs, why = choose_knobs(ROWS, "period", 0.1, off)
+    assert knobs["dt_factor"] == 35.0
+    assert "dt_factor = 25 by branched pairs" in why and "the cheap scene's 30 pairs refused" in why
