@@ -7,17 +7,24 @@ t = 0 at the point. Each side's *next slip* is its first complete slip that bega
 only finish it). From the pair come the slips' values, and the time from the point to the
 next onset, the *wait*, which stands for the period (one slip per side, no period).
 
-A pair is kept only when both sides have their next slip, and when no earlier branch point
-of the same chain already paired the same reference slip (two points in one stick share the
-reference's slip: their pairs would not be independent).
+Both sides are read up to the same ``horizon`` after the point (the longest a branch may run):
+a slip counts only if it is over by then. Were the reference read further than the branch, a
+long slip would count on the reference's side and leave the pair out on the branch's (biasing
+the branch's slips short); read alike, the two sides are exchangeable when the knob changes
+nothing. A pair is kept only when both sides have their next slip, and when no earlier branch
+point of the same chain already paired the same reference slip (two points in one stick share
+the reference's slip: their pairs would not be independent).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
+import numpy as np
+
 from stickslip.analysis.slips import SlipEvent, detect_slips
-from stickslip.core.runformat import Run
+from stickslip.core.runformat import Run, Series
 
 AFTER = 0.5
 """How long after the branch point a slip must begin to be the next one [sqrt(d_p/g)]."""
@@ -34,9 +41,25 @@ PAIRED = (
 (:mod:`stickslip.analysis.observables`), ``wait`` for the period."""
 
 
-def first_slip_after(run: Run, after: float = AFTER, **detection) -> SlipEvent | None:
-    """The first complete slip of ``run`` that began at ``t >= t[0] + after`` (None if it
-    has none); ``detection`` goes to :func:`~stickslip.analysis.slips.detect_slips`."""
+def until(run: Run, t_end: float) -> Run:
+    """``run``'s series up to ``t_end`` (its profiles and surface rows left out)."""
+    s = run.series
+    keep = s.t <= t_end
+    fields = {f.name: getattr(s, f.name) for f in dataclasses.fields(Series)}
+    cut = {k: (v[keep] if isinstance(v, np.ndarray) else v) for k, v in fields.items()}
+    cut["extra"] = {k: v[keep] for k, v in s.extra.items()}
+    return dataclasses.replace(run, series=Series(**cut), profiles=None, surface=None)
+
+
+def first_slip_after(
+    run: Run, after: float = AFTER, horizon: float | None = None, **detection
+) -> SlipEvent | None:
+    """The first complete slip of ``run`` that began at ``t >= t[0] + after`` and, with a
+    ``horizon``, was over by ``t[0] + horizon`` (the run read up to there: :func:`until`);
+    None if it has none. ``detection`` goes to
+    :func:`~stickslip.analysis.slips.detect_slips`."""
+    if horizon is not None:
+        run = until(run, float(run.series.t[0]) + horizon)
     start = float(run.series.t[0]) + after
     for event in detect_slips(run, **detection):
         if event.onset >= start:
@@ -57,7 +80,11 @@ def slip_values(event: SlipEvent, t_point: float = 0.0) -> dict[str, float]:
 
 
 def pairs(
-    points: list[tuple[Run | None, Run | None]], spacing: float, after: float = AFTER, **detection
+    points: list[tuple[Run | None, Run | None]],
+    spacing: float,
+    horizon: float,
+    after: float = AFTER,
+    **detection,
 ) -> tuple[list[dict[str, float]], list[dict[str, float]], list[int]]:
     """Pair the next slips of one chain's branch points, in the chain's order.
 
@@ -69,6 +96,8 @@ def pairs(
         at the point; ``None`` for a side not run yet.
     spacing : float
         The chain time between branch points (the reference's segment length).
+    horizon : float
+        How far after the point both sides are read (:func:`first_slip_after`).
 
     Returns
     -------
@@ -83,8 +112,8 @@ def pairs(
         if ref_run is None or branch_run is None:
             continue
         clock = index * spacing
-        ref = first_slip_after(ref_run, after, **detection)
-        other = first_slip_after(branch_run, after, **detection)
+        ref = first_slip_after(ref_run, after, horizon, **detection)
+        other = first_slip_after(branch_run, after, horizon, **detection)
         if ref is not None and other is not None and clock + ref.onset > last_end:
             reference.append(slip_values(ref))
             branched.append(slip_values(other))

@@ -99,6 +99,12 @@ class BranchSpec:
         raise_problems(problems)
 
     @property
+    def horizon(self) -> float:
+        """The longest a branch runs, and how far after its point each side is read for the
+        pair (:func:`~stickslip.analysis.branched.pairs`) [sqrt(d_p/g)]."""
+        return self.t_branch + (self.max_parts - 1) * self.t_extend
+
+    @property
     def branch_name(self) -> str:
         """The branches' folder name in a member: ``dt_factor25``."""
         return f"{self.knob}{self.value:g}"
@@ -184,8 +190,8 @@ def run_member(
     say: Callable[[str], None] = lambda text: None,
 ) -> int:
     """Bring ``member`` to ``pairs`` branch points: reference segments 0..pairs (and more
-    until the last branch point's reference has its slip, at most ``max_parts`` more), each
-    branch after the segment that follows its point. Returns the reference segments there."""
+    until the last point's reference covers the horizon or has its slip), each branch after
+    the segment that follows its point. Returns the reference segments there."""
     raise_problems([in_range("pairs", pairs, 1, 10_000)])
     member_path = Path(member)
     clock = time.perf_counter()
@@ -196,11 +202,10 @@ def run_member(
         say(
             f"{member_path.name}: pair {index + 1} of {pairs} ({time.perf_counter() - clock:.0f} s)"
         )
-    last = len(reference) - 1
-    while len(reference) - last <= spec.max_parts:
-        after = join_segments(reference[last:])
-        if first_slip_after(after) is not None:
-            break
+    first = len(reference) - 1  # where the last branch point's reference goes on
+    while (len(reference) - first) * spec.t_segment < spec.horizon and (
+        first_slip_after(join_segments(reference[first:]), horizon=spec.horizon) is None
+    ):
         reference.append(reference_segment(spec, member_path, start, len(reference), ranks))
     return len(reference)
 
@@ -246,7 +251,7 @@ def member_points(spec: BranchSpec, member: Path) -> tuple[list, dict]:
     points = []
     branches: list[Run] = []
     for index in range(max(len(reference) - 1, 0)):
-        after = reference[index + 1 : index + 2 + spec.max_parts]
+        after = reference[index + 1 : index + 2 + math.ceil(spec.horizon / spec.t_segment)]
         parts = _complete_runs(
             branch_path(member, spec.branch_name, index, j) for j in range(spec.max_parts)
         )
@@ -285,13 +290,14 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
     """The paired verdicts of a branched study in ``root`` (its members by name): a line per
     statistic with the pairs, both means, the paired relative difference and its 90 %
     interval at the default tolerance (``wait`` at the period's), the pairs' correlation, the
-    pairs and the independent slips per setting it would take to decide at that difference
-    and at none, the lag-one correlation of successive differences; and the record (every
-    pair, the verdicts, the costs)."""
+    pairs it would take to decide at that difference, the pairs and the independent slips per
+    setting that would admit a setting of no difference (the interval's half-width reaching
+    the tolerance: the design's gain), the lag-one correlation of successive differences; and
+    the record (every pair, the verdicts, the costs)."""
     reference, branched, record = [], [], {"members": {}}
     for name in members:
         points, cost = member_points(spec, Path(root) / name)
-        ref, other, kept = pairs(points, spec.t_segment)
+        ref, other, kept = pairs(points, spec.t_segment, spec.horizon)
         reference += ref
         branched += other
         record["members"][name] = {
@@ -306,7 +312,8 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
         f"{spec.knob} = {spec.value:g} branched from the finest at {len(reference)} pairs "
         f"({per_member})",
         "| statistic | reference | branch | paired difference, 90 % interval | verdict | r "
-        "| pairs to decide | independent slips per setting at r = 0 | lag one |",
+        "| pairs to decide it / to admit no difference | independent slips per setting to "
+        "admit no difference | lag one |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     record["verdicts"] = {}
@@ -322,6 +329,8 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
         spread = float(x0.std(ddof=1) / abs(x0.mean()))
         lag = _lag_one(x - x0, [len(m["kept"]) for m in record["members"].values()])
         need = len(x) * found.more_slips
+        half = (found.high - found.low) / 2.0
+        need_none = len(x) * (half / tolerance) ** 2  # the pairs that admit d = 0 just
         record["verdicts"][name] = {
             **asdict(found),
             "pairs": len(x),
@@ -329,6 +338,7 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
             "relative_std": spread,
             "lag_one": lag,
             "pairs_to_decide": need,
+            "pairs_to_admit_none": need_none,
             "independent_slips_per_setting": slips_to_decide(spread, tolerance),
         }
         lines.append(
@@ -336,7 +346,7 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
             f"| {x.mean():.4g} +- {x.std(ddof=1) / math.sqrt(len(x)):.2g} "
             f"| {found.difference:+.3f} [{found.low:+.3f}, {found.high:+.3f}] against "
             f"+-{tolerance:g} | {found.verdict} | {r:.2f} | "
-            f"{'-' if found.verdict != UNDECIDED else f'{need:.0f}'} "
+            f"{'-' if found.verdict != UNDECIDED else f'{need:.0f}'} / {need_none:.0f} "
             f"| {slips_to_decide(spread, tolerance):.0f} | {lag:+.2f} |"
         )
     costs = [m["cost"] for m in record["members"].values()]

@@ -48,7 +48,7 @@ def test_pairs_keep_both_sides_values_and_drop_a_shared_reference_slip():
         (_run([30.0]), None),  # branch not run yet: no pair
         (_run([5.0]), _run([6.0], peak=0.12)),
     ]
-    reference, branch, kept = pairs(points, spacing)
+    reference, branch, kept = pairs(points, spacing, horizon=100.0)
     assert kept == [0, 3]
     assert [r["wait"] for r in reference] == pytest.approx(np.add([30.0, 5.0], lag()), abs=1e-3)
     waits = [33.0 + lag(9.0), 6.0 + lag(peak=0.12)]
@@ -58,3 +58,15 @@ def test_pairs_keep_both_sides_values_and_drop_a_shared_reference_slip():
     inside = 8.0 - lag() - 8.0 / np.pi * np.arcsin(0.005 / 0.1)
     assert reference[0]["deflection_drop"] == pytest.approx(inside / 8.0 - 0.01 * inside, abs=1e-3)
     assert branch[0]["slip_duration"] > reference[0]["slip_duration"]
+
+
+def test_both_sides_are_read_to_the_same_horizon():
+    """A reference slip over after the horizon does not count, as the branch's could not:
+    the pair is left out on both sides, never kept with the reference's long slip."""
+    long_reference = _run([10.0], duration=40.0)  # over at t = 50
+    short_branch = _run([10.0], duration=8.0)
+    assert first_slip_after(long_reference, horizon=60.0).end == pytest.approx(49.36, abs=0.01)
+    assert first_slip_after(long_reference, horizon=36.0) is None
+    reference, branch, kept = pairs([(long_reference, short_branch)], 20.0, horizon=36.0)
+    assert kept == [] and reference == [] and branch == []
+    assert pairs([(long_reference, short_branch)], 20.0, horizon=60.0)[2] == [0]

@@ -43,7 +43,8 @@ def test_a_branch_starts_from_the_reference_state_with_only_the_step_changed(
         cache=str(small_cache),
     )
     member = tmp_path / "member"
-    assert run_member(spec, str(member), str(start), 1) == 3  # one more: no slip after the point
+    # the last point's reference covers the horizon (0.1) with one segment: no more
+    assert run_member(spec, str(member), str(start), 1) == 2
     first, point = (read_run(reference_path(member, k)) for k in (0, 1))
     branched = read_run(branch_path(member, spec.branch_name, 0, 0))
     assert first.parameters["V0"] == 0.02 and point.parameters["V0"] == 0.02
@@ -57,14 +58,14 @@ def test_a_branch_starts_from_the_reference_state_with_only_the_step_changed(
     run_member(spec, str(member), str(start), 1)  # everything there: read, not run
     assert {p: p.stat().st_mtime_ns for p in member.rglob("*.h5")} == stamps
     points, cost = member_points(spec, member)
-    assert len(points) == 2 and points[1][1] is None  # no branch from the second point
+    assert len(points) == 1 and points[0][1] is not None
     assert cost["dt_factor25"]["time"] == pytest.approx(0.1, rel=1e-3)
     kept = keep_members(tmp_path, ["member"], tmp_path / "kept")
     names = sorted(str(p.relative_to(tmp_path / "kept")) for p in kept)
     assert [n for n in names if n.endswith(".h5")] == [
         "member/dt_factor25/from000/part0.h5",
-        *(f"member/reference/segment{k:03d}.h5" for k in range(3)),
+        *(f"member/reference/segment{k:03d}.h5" for k in range(2)),
     ]
     assert [n for n in names if n.endswith(".restart")] == [
-        n for n in names if n.startswith("member/reference/segment002.h5.")
-    ] and len(names) == 5
+        n for n in names if n.startswith("member/reference/segment001.h5.")
+    ] and len(names) == 4
