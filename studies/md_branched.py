@@ -59,7 +59,9 @@ CHEAP = {
 
 SCENES = {
     "paper": BranchSpec(knob="dt_factor", value=25.0, settings={"V0": 0.01}),
-    "cheap": BranchSpec(knob="dt_factor", value=25.0, t_segment=15.0, t_branch=12.0, t_extend=8.0),
+    "cheap": BranchSpec(
+        knob="dt_factor", value=25.0, t_segment=15.0, t_branch=12.0, t_extend=8.0, max_parts=6
+    ),
 }
 """Each scene's study: t_c/25 branched from a t_c/50 chain."""
 
