@@ -223,7 +223,7 @@ def choose_knobs(
         cheaper = {
             v: e
             for v, e in paired_evidence(paired or [], knob, name, tolerances[name]).items()
-            if e["cost_ratio"] < best["cost_ratio"]
+            if v != best["value"] and e["cost_ratio"] < best["cost_ratio"]
         }
         admitted = [
             v for v, e in cheaper.items() if all(q.verdict == ADMITTED for _, q, _ in e["verdicts"])

@@ -25,7 +25,8 @@ command again reads what finished and resumes what stopped.
 
 ``--keep DIR`` runs nothing: it copies the complete runs (and the last reference segment's
 restart file of each member; the cheap scene's start runs without theirs) to DIR and writes
-the table's record there (``branched-dt_factor25.json``).
+the table's record to ``data/tradeoff/md_branched_<scene>_dt_factor<F>.json`` (or ``--json``),
+which ``stickslip scene`` reads for its knobs.
 """
 
 from __future__ import annotations
@@ -56,6 +57,10 @@ CHEAP = {
     "t_end": 30.0,
 }
 """The cheap scene's start runs (with ``seed``): the trade study's stick-slip scene."""
+
+RECORD = "data/tradeoff/md_branched_{scene}_{branch}.json"
+"""Where ``--keep`` writes the table's record: beside the trade tables, shipped with the package
+for the knob choice (:func:`stickslip.campaigns.md_answers.choose_knobs`)."""
 
 SCENES = {
     "paper": BranchSpec(knob="dt_factor", value=25.0, settings={"V0": 0.01}),
@@ -102,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         help="the branches' dt = t_c/DT_FACTOR (25: the MD's largest; the reference's is 50)",
     )
     parser.add_argument("--table", action="store_true", help="print the pairs' table, run nothing")
-    parser.add_argument("--json", help="with --table: write the pairs and verdicts here")
+    parser.add_argument("--json", help="write the pairs and verdicts here (with --table, --keep)")
     parser.add_argument("--keep", help="copy the complete runs and the record here, run nothing")
     args = parser.parse_args(argv)
     spec = replace(SCENES[args.scene], value=args.dt_factor)
@@ -113,7 +118,9 @@ def main(argv: list[str] | None = None) -> int:
         for start in sorted(runs.glob("seed*-start.h5")):  # the cheap scene's, for the record
             copied.append(Path(args.keep) / start.name)
             shutil.copyfile(start, copied[-1])
-        args.json = str(Path(args.keep) / f"branched-{spec.branch_name}.json")
+        args.json = args.json or str(
+            ROOT / RECORD.format(scene=args.scene, branch=spec.branch_name)
+        )
         print(f"{len(copied)} files copied to {args.keep}")
         runs = Path(args.keep)
     if args.table or args.keep:

@@ -195,3 +195,10 @@ def test_branched_pairs_admit_a_cheaper_step_only_where_every_point_admits_it(rn
     knobs, why = choose_knobs(ROWS, "period", 0.1, off)
     assert knobs["dt_factor"] == 35.0
     assert "dt_factor = 25 by branched pairs" in why and "the cheap scene's 30 pairs refused" in why
+
+
+def test_pairs_of_the_setting_the_table_chose_add_nothing(rng):
+    reference = rng.uniform(40.0, 120.0, 30)
+    record = _record("cheap", 35.0, reference, reference * 1.002, cost_ratio=0.6)  # below 0.7
+    knobs, why = choose_knobs(ROWS, "period", 0.1, [record])
+    assert knobs["dt_factor"] == 35.0 and "branched pairs" not in why
