@@ -14,12 +14,16 @@ dt = t_c/25 runs to its next complete slip (:mod:`stickslip.campaigns.branched`)
 slips from each shared state are a pair (:mod:`stickslip.analysis.branched`), and the
 equivalence rule for pairs (:func:`stickslip.analysis.equivalence.paired_equivalence`) says,
 per statistic, whether t_c/25 is admitted at the default tolerance. ``--dt-factor 35``
-branches t_c/35 from the same reference chain (only the branches run). Resumable: the same
-command again reads what finished and resumes what stopped.
+branches t_c/35 from the same reference chain (only the branches run); ``--dt-factor 49.9`` is
+the design's control: a step 0.2 % off the reference's changes no physics, yet its
+trajectories part from the reference's as chaotically as any other's, so its pairs must be
+admitted or undecided about 0, never show a difference (a bias of the design would show
+here). Resumable: the same command again reads what finished and resumes what stopped.
 
     python studies/md_branched.py --scene paper --runs runs/md_branched --pairs 16
     python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --pairs 40
     python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --dt-factor 35
+    python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --dt-factor 49.9
     python studies/md_branched.py --scene paper --runs runs/md_branched --table [--json F]
     python studies/md_branched.py --runs runs/md_branched --keep data/md_branched/paper
 
