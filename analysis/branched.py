@@ -40,6 +40,9 @@ PAIRED = (
 """The values of a slip that a pair compares, as the observables' names
 (:mod:`stickslip.analysis.observables`), ``wait`` for the period."""
 
+TESTED_AS = {name: name for name in PAIRED} | {"wait": "period"}
+"""The observable each paired value is judged as (its tolerance, the question it answers)."""
+
 
 def until(run: Run, t_end: float) -> Run:
     """``run``'s series up to ``t_end`` (its profiles and surface rows left out)."""

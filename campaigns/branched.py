@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stickslip.analysis.branched import PAIRED, first_slip_after, pairs
+from stickslip.analysis.branched import PAIRED, TESTED_AS, first_slip_after, pairs
 from stickslip.analysis.ensemble import join_segments
 from stickslip.analysis.equivalence import UNDECIDED, paired_equivalence, slips_to_decide
 from stickslip.campaigns.backend import as_finished
@@ -318,7 +318,7 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
     ]
     record["verdicts"] = {}
     for name in PAIRED:
-        tolerance = DEFAULT_TOLERANCES["period" if name == "wait" else name]
+        tolerance = DEFAULT_TOLERANCES[TESTED_AS[name]]
         x0 = np.array([p[name] for p in reference])
         x = np.array([p[name] for p in branched])
         if len(x) < 3:

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stickslip.analysis.branched import PAIRED
+from stickslip.analysis.branched import TESTED_AS
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.analysis.equivalence import ADMITTED, UNDECIDED, Equivalence, paired_equivalence
 from stickslip.analysis.equivalence import equivalence as test_equivalence
@@ -137,11 +137,6 @@ def cheapest_equivalent(
     return {"value": best, **found[best], "undecided": undecided}
 
 
-PAIRED_STAND_IN = {"period": "wait"}
-"""What a branched pair compares for a statistic it has no value of: the wait from the shared
-state to the next onset for the period (:mod:`stickslip.analysis.branched`)."""
-
-
 def paired_evidence(
     records: list[dict], knob: str, observable: str, tolerance: float
 ) -> dict[float, dict]:
@@ -151,9 +146,10 @@ def paired_evidence(
     ``verdicts``, (scene, :class:`~stickslip.analysis.equivalence.Equivalence`, pairs) per
     record, the paired rule at ``tolerance``; empty for a statistic the pairs do not
     compare."""
-    name = PAIRED_STAND_IN.get(observable, observable)
-    if name not in PAIRED:
+    judged = [name for name, tested in TESTED_AS.items() if tested == observable]
+    if not judged:
         return {}
+    name = judged[0]
     found: dict[float, dict] = {}
     for record in records:
         spec = record["scene"]["spec"]

@@ -2,6 +2,8 @@
 state, a branch from each segment's end with only the time step changed, and the same call
 again running nothing."""
 
+from dataclasses import asdict, replace
+
 import pytest
 
 from stickslip.campaigns.branched import (
@@ -27,8 +29,6 @@ def test_only_a_knob_a_saved_state_takes_is_branched():
 def test_a_branch_starts_from_the_reference_state_with_only_the_step_changed(
     tmp_path, small, small_cache
 ):
-    from dataclasses import asdict, replace
-
     start = tmp_path / "start.h5"
     run_job(
         MDJob(out=str(start), parameters=asdict(replace(small, t_end=0.2)), cache=str(small_cache))
