@@ -110,7 +110,9 @@ TWO_RANK_FAULTS = {
     # how: (signal, target of the hook, exit status of the launcher, signal rank 0 caught)
     "SIGTERM to the launcher": ("SIGTERM", "launcher", 128 + signal.SIGTERM, "SIGTERM"),
     "SIGTERM to rank 0": ("SIGTERM", "self", 128 + signal.SIGTERM, "SIGTERM"),
-    "Ctrl-C": ("SIGINT", "group", 128 + signal.SIGINT, "SIGINT"),  # the group's, before mpirun's
+    # Ctrl-C reaches rank 0 twice, the group's SIGINT and mpirun's SIGTERM forwarded: the
+    # first to arrive is the one it reports (mostly the group's; CI once saw mpirun's first)
+    "Ctrl-C": ("SIGINT", "group", 128 + signal.SIGINT, "SIGINT|SIGTERM"),
     "kill -9 of the launcher": ("SIGKILL", "launcher", -signal.SIGKILL, "SIGTERM"),
 }
 
@@ -134,7 +136,8 @@ def test_signals_to_a_two_rank_run_keep_its_file(how, small, md_command, stop_ho
     step = stop_hook.stop_step(p, EVERY, 1)
     t_stop = assert_a_valid_partial_run(out, p, step)
     assert load_run(out).attrs["mpi_ranks"] == 2
-    assert f"stopped by {caught} at t = {t_stop:g}: " in done.stderr
+    said = [f"stopped by {name} at t = {t_stop:g}: " in done.stderr for name in caught.split("|")]
+    assert any(said), done.stderr
     assert checkpoint_steps_of(out) == [step]
     assert_resumes_to_the_end(md_command, out, p)
 
