@@ -76,7 +76,7 @@ def slip_values(event: SlipEvent, t_point: float = 0.0) -> dict[str, float]:
         "wait": event.onset - t_point,
         "slip_duration": event.duration,
         "onset_stress_ratio": event.onset_stress_ratio,
-        "deflection_drop": event.deflection_max - event.deflection_min,
+        "deflection_drop": event.deflection_drop,
         "deflection_after_slip": event.deflection_min,
         "V_m": event.v_max,
     }

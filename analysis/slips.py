@@ -118,6 +118,11 @@ class SlipEvent:
         return self.end - self.onset
 
     @property
+    def deflection_drop(self) -> float:
+        """|Delta| at onset minus at the end: how far the spring relaxed in the slip."""
+        return self.deflection_max - self.deflection_min
+
+    @property
     def complete(self) -> bool:
         return not math.isnan(self.end)
 
@@ -319,7 +324,7 @@ def per_event_values(events: list[SlipEvent]) -> dict[str, list[float]]:
         "onset_stress_ratio": [e.onset_stress_ratio for e in events],
         "deflection_max": [e.deflection_max for e in events],
         "deflection_min": [e.deflection_min for e in complete],
-        "deflection_drop": [e.deflection_max - e.deflection_min for e in complete],
+        "deflection_drop": [e.deflection_drop for e in complete],
         "stress_drop_ratio": [e.stress_drop_ratio for e in complete],
         "v_max": [e.v_max for e in complete],
         "dilation": [e.dilation for e in complete],

@@ -11,9 +11,12 @@ parts of ``t_branch`` then ``t_extend``, until it holds a complete slip that beg
 branch point (at most ``max_parts``). The reference's next slip from the same state is in
 the chain's later segments. :mod:`stickslip.analysis.branched` pairs them.
 
-Only knobs a saved state can take are branched: the time step (``dt_factor``), not the
-contact stiffness or the layer's size (they are the packing's:
-:data:`~stickslip.orchestrate.parameters.MDParameters.PACKING_FIELDS`).
+Only knobs a saved state can take are branched
+(:data:`~stickslip.orchestrate.launch.STATE_MAY_CHANGE`): the time step (``dt_factor``) and
+the normal contact stiffness (``kn``; its branches step at ``dt_factor`` of their own
+collision time), not the layer's size. A ``kn`` branch starts from a layer packed and sheared
+at the reference's stiffness, so it measures the stiffness's effect on the next slip, not on
+the packing it would have built up over many.
 
 A member (one start state) is ``ROOT/<name>/reference/segment<K>.h5`` and
 ``ROOT/<name>/<knob><value>/from<K>/part<J>.h5``, the branch from the end of reference
@@ -38,12 +41,12 @@ from stickslip.analysis.ensemble import join_segments
 from stickslip.analysis.equivalence import UNDECIDED, paired_equivalence, slips_to_decide
 from stickslip.campaigns.backend import as_finished
 from stickslip.campaigns.md_answers import DEFAULT_TOLERANCES
-from stickslip.core.runformat import Run, RunFileError, read_run
+from stickslip.core.runformat import Run
 from stickslip.core.validation import in_range, positive, raise_problems
-from stickslip.orchestrate.jobs import MDJob, run_job
+from stickslip.orchestrate.jobs import MDJob, complete_run, run_or_resume
 from stickslip.orchestrate.parameters import MDParameters
 
-BRANCHABLE = ("dt_factor",)
+BRANCHABLE = ("dt_factor", "kn")
 """The knobs a branch may change: those a run from a saved state takes."""
 
 
@@ -118,32 +121,6 @@ def branch_path(member: Path, name: str, index: int, part: int) -> Path:
     return Path(member) / name / f"from{index:03d}" / f"part{part}.h5"
 
 
-def _read(path: Path) -> Run | None:
-    """The run file if it is there and readable, else None."""
-    if not path.exists():
-        return None
-    try:
-        return read_run(path)
-    except RunFileError:
-        return None
-
-
-def _complete(path: Path) -> bool:
-    found = _read(path)
-    return found is not None and found.complete
-
-
-def _run(path: Path, job: MDJob, what: str) -> Run:
-    """Read ``path`` when complete, resume it when stopped, else run ``job`` into it."""
-    found = _read(path)
-    if found is not None and found.complete:
-        return found
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if found is not None:
-        job = MDJob(out=str(path), np=job.np, resume=True, cache=job.cache)
-    return run_job(job, what)
-
-
 def reference_segment(
     spec: BranchSpec, member: Path, start: str, index: int, ranks: int = 1
 ) -> Run:
@@ -154,7 +131,7 @@ def reference_segment(
         {**spec.settings, "t_end": spec.t_segment} if index == 0 else {"t_end": spec.t_segment}
     )
     job = MDJob(out=str(path), from_state=before, parameters=parameters, np=ranks, cache=spec.cache)
-    return _run(path, job, f"{member.name} reference {index}")
+    return run_or_resume(job, f"{member.name} reference {index}")
 
 
 def branch(spec: BranchSpec, member: Path, index: int, ranks: int = 1) -> list[Run]:
@@ -175,7 +152,9 @@ def branch(spec: BranchSpec, member: Path, index: int, ranks: int = 1) -> list[R
         job = MDJob(
             out=str(path), from_state=before, parameters=parameters, np=ranks, cache=spec.cache
         )
-        parts.append(_run(path, job, f"{member.name} {spec.branch_name} from {index} part {part}"))
+        parts.append(
+            run_or_resume(job, f"{member.name} {spec.branch_name} from {index} part {part}")
+        )
         if first_slip_after(join_segments(parts)) is not None:
             break
     return parts
@@ -235,8 +214,8 @@ def _complete_runs(paths) -> list[Run]:
     """The complete runs among ``paths``, in order, up to the first that is not."""
     runs = []
     for path in paths:
-        found = _read(path)
-        if found is None or not found.complete:
+        found = complete_run(path)
+        if found is None:
             break
         runs.append(found)
     return runs
@@ -374,9 +353,11 @@ def keep_members(
     for name in members:
         member = root / name
         reference = []
-        while _complete(reference_path(member, len(reference))):
+        while complete_run(reference_path(member, len(reference))) is not None:
             reference.append(reference_path(member, len(reference)))
-        sources = reference + [p for p in sorted(member.glob("*/from*/part*.h5")) if _complete(p)]
+        sources = reference + [
+            p for p in sorted(member.glob("*/from*/part*.h5")) if complete_run(p) is not None
+        ]
         if reference:
             sources += sorted(member.glob(f"reference/{reference[-1].name}.*.restart"))
         for source in sources:

@@ -31,9 +31,9 @@ from pathlib import Path
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
 from stickslip.campaigns.backend import as_finished
 from stickslip.core.atomic import write_text_atomic
-from stickslip.core.runformat import Run, RunFileError, read_run
+from stickslip.core.runformat import Run
 from stickslip.core.validation import ParameterError, in_range, positive, raise_problems
-from stickslip.orchestrate.jobs import MDJob, run_job
+from stickslip.orchestrate.jobs import MDJob, complete_run, run_or_resume
 from stickslip.orchestrate.parameters import MDParameters
 
 RECORD = "ensemble.json"
@@ -74,16 +74,6 @@ def segment_path(folder: Path, seed: int, index: int) -> Path:
     return folder / f"seed{seed}" / f"segment{index:03d}.h5"
 
 
-def _state(path: Path) -> str:
-    """ "complete", "stopped" (a checkpoint to resume from) or "missing"."""
-    if not path.exists():
-        return "missing"
-    try:
-        return "complete" if read_run(path).complete else "stopped"
-    except RunFileError:
-        return "missing"
-
-
 def run_member(spec: EnsembleSpec, folder: str, seed: int, segments: int, ranks: int) -> int:
     """Run (or reuse, or resume) the first ``segments`` segments of member ``seed``; returns
     how many segments it ran (0: all were there)."""
@@ -91,19 +81,15 @@ def run_member(spec: EnsembleSpec, folder: str, seed: int, segments: int, ranks:
     ran = 0
     for index in range(segments):
         path = segment_path(root, seed, index)
-        state = _state(path)
-        if state == "complete":
+        if complete_run(path) is not None:
             continue
-        path.parent.mkdir(parents=True, exist_ok=True)
         job = MDJob(out=str(path), np=ranks, cache=spec.cache)
-        if state == "stopped":
-            job = replace(job, resume=True)
-        elif index == 0:
+        if index == 0:
             job = replace(job, parameters=asdict(spec.parameters(seed)))
         else:
             before = segment_path(root, seed, index - 1)
             job = replace(job, from_state=str(before), parameters={"t_end": spec.t_segment})
-        run_job(job, f"seed {seed}, segment {index}")
+        run_or_resume(job, f"seed {seed}, segment {index}")
         ran += 1
     return ran
 
@@ -113,10 +99,10 @@ def member_runs(folder: Path, seed: int, limit: int | None = None) -> list[Run]:
     after ``limit``)."""
     runs = []
     while limit is None or len(runs) < limit:
-        path = segment_path(folder, seed, len(runs))
-        if _state(path) != "complete":
+        found = complete_run(segment_path(folder, seed, len(runs)))
+        if found is None:
             break
-        runs.append(read_run(path))
+        runs.append(found)
     return runs
 
 

@@ -21,10 +21,10 @@ import json
 import subprocess
 import sys
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from stickslip.core.runformat import Run, read_run
+from stickslip.core.runformat import Run, RunFileError, read_run
 from stickslip.core.validation import ParameterError, in_range, raise_problems
 from stickslip.orchestrate.launch import RESTART_EVERY, Launch, check_run_file, resolve, run_to_file
 from stickslip.orchestrate.parameters import MDParameters
@@ -163,6 +163,35 @@ def run_job(job: MDJob | SceneJob, what: str = "") -> Run:
     if proc.returncode != 0:
         raise JobFailed(f"MD job {what or job.out}", proc.returncode, said)
     return read_run(job.out)
+
+
+def saved_run(path: str | Path) -> Run | None:
+    """The run file at ``path`` if it is there and readable (complete, or stopped at a
+    checkpoint), else None."""
+    if not Path(path).exists():
+        return None
+    try:
+        return read_run(path)
+    except RunFileError:
+        return None
+
+
+def complete_run(path: str | Path) -> Run | None:
+    """The run file at ``path`` if it is there, readable and complete, else None."""
+    found = saved_run(path)
+    return found if found is not None and found.complete else None
+
+
+def run_or_resume(job: MDJob, what: str = "") -> Run:
+    """``job``'s run file: read when complete, resumed from its last checkpoint when stopped
+    (so the same call again goes on where it stopped), else run (:func:`run_job`)."""
+    found = saved_run(job.out)
+    if found is not None and found.complete:
+        return found
+    Path(job.out).parent.mkdir(parents=True, exist_ok=True)
+    if found is not None:
+        job = replace(job, parameters={}, from_state=None, resume=True)
+    return run_job(job, what)
 
 
 def execute(job: MDJob, say: Callable[[str], None] = lambda text: None) -> int:

@@ -51,11 +51,14 @@ LAUNCHER_PID = "STICKSLIP_LAUNCHER_PID"  # set for the ranks by a launcher when 
 HOOK_WAIT_S = 120.0  # longest wait for the stop signal to come back to rank 0 [s]
 RESTART_EVERY = 200_000  # steps between checkpoints: ~16 time units at the default dt
 # parameters that a run from a saved state takes from it: the packing, the plate, the spring
-STEP_FIELDS = ("dt", "dt_factor")
+STATE_MAY_CHANGE = ("dt", "dt_factor", "kn")
 """The packing's fields a run from a saved state may change: the time step (the deck resets the
-step counter there; only the packing's preparation, which that run does not repeat, used it)."""
+step counter there; only the packing's preparation, which that run does not repeat, used it)
+and the normal contact stiffness (the deck states the contact law again, kt = kt_ratio kn with
+it, and the contacts' history, their tangential displacements, carries over; the overlaps
+settle to the new stiffness within a few collision times)."""
 KEPT_FROM_STATE = (
-    *(f for f in MDParameters.PACKING_FIELDS if f not in STEP_FIELDS),
+    *(f for f in MDParameters.PACKING_FIELDS if f not in STATE_MAY_CHANGE),
     "kappa",
     "preload",
     "Delta_start",

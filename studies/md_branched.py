@@ -1,4 +1,5 @@
-"""The time step by branched pairs: is dt = t_c/25 the finest's (t_c/50) equal, slip by slip?
+"""The time step and the contact stiffness by branched pairs: is dt = t_c/25 (or kn = 2e4) the
+finest's (t_c/50, kn = 2e5) equal, slip by slip?
 
 Two scenes, each from two states (seeds 1 and 2):
 
@@ -18,18 +19,21 @@ branches t_c/35 from the same reference chain (only the branches run); ``--dt-fa
 the design's control: a step 0.2 % off the reference's changes no physics, yet its
 trajectories part from the reference's as chaotically as any other's, so its pairs must be
 admitted or undecided about 0, never show a difference (a bias of the design would show
-here). Resumable: the same command again reads what finished and resumes what stopped.
+here). ``--kn 2e4`` branches the contact stiffness instead, at dt = t_c/50 of its own
+(softer, so longer) collision time. Resumable: the same command again reads what finished and
+resumes what stopped.
 
     python studies/md_branched.py --scene paper --runs runs/md_branched --pairs 16
     python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --pairs 40
     python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --dt-factor 35
     python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --dt-factor 49.9
+    python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --kn 2e4
     python studies/md_branched.py --scene paper --runs runs/md_branched --table [--json F]
     python studies/md_branched.py --runs runs/md_branched --keep data/md_branched/paper
 
 ``--keep DIR`` runs nothing: it copies the complete runs (and the last reference segment's
 restart file of each member; the cheap scene's start runs without theirs) to DIR and writes
-the table's record to ``data/tradeoff/md_branched_<scene>_dt_factor<F>.json`` (or ``--json``),
+the table's record to ``data/tradeoff/md_branched_<scene>_<knob><value>.json`` (or ``--json``),
 which ``stickslip scene`` reads for its knobs.
 """
 
@@ -110,11 +114,20 @@ def main(argv: list[str] | None = None) -> int:
         default=25.0,
         help="the branches' dt = t_c/DT_FACTOR (25: the MD's largest; the reference's is 50)",
     )
+    parser.add_argument(
+        "--kn",
+        type=float,
+        help="branch the normal contact stiffness to KN [m_p g/d_p] instead of the time step "
+        "(the reference's is 2e5)",
+    )
     parser.add_argument("--table", action="store_true", help="print the pairs' table, run nothing")
     parser.add_argument("--json", help="write the pairs and verdicts here (with --table, --keep)")
     parser.add_argument("--keep", help="copy the complete runs and the record here, run nothing")
     args = parser.parse_args(argv)
-    spec = replace(SCENES[args.scene], value=args.dt_factor)
+    if args.kn is None:
+        spec = replace(SCENES[args.scene], value=args.dt_factor)
+    else:
+        spec = replace(SCENES[args.scene], knob="kn", value=args.kn)
     runs = Path(args.runs).resolve()
     members = [f"seed{s}" for s in SEEDS]
     if args.keep:

@@ -1,6 +1,6 @@
 """Branched pairs (campaigns/branched.py) on the small scene: a reference chain from a saved
-state, a branch from each segment's end with only the time step changed, and the same call
-again running nothing."""
+state, a branch from each segment's end with only the time step (or the contact stiffness)
+changed, and the same call again running nothing."""
 
 from dataclasses import asdict, replace
 
@@ -20,8 +20,8 @@ from stickslip.orchestrate.jobs import MDJob, run_job
 
 
 def test_only_a_knob_a_saved_state_takes_is_branched():
-    with pytest.raises(ParameterError, match="knob = 'kn' cannot be branched"):
-        BranchSpec(knob="kn", value=5e4)
+    with pytest.raises(ParameterError, match="knob = 'Lx' cannot be branched"):
+        BranchSpec(knob="Lx", value=20.0)
     with pytest.raises(ParameterError, match="settings hold 'dt_factor': the study sets it"):
         BranchSpec(knob="dt_factor", value=25.0, settings={"dt_factor": 30.0})
 
@@ -69,3 +69,17 @@ def test_a_branch_starts_from_the_reference_state_with_only_the_step_changed(
     assert [n for n in names if n.endswith(".restart")] == [
         n for n in names if n.startswith("member/reference/segment001.h5.")
     ] and len(names) == 4
+    # the contact stiffness from the same point: only its branch runs, at its own t_c/50
+    softer = replace(spec, knob="kn", value=5e4)
+    run_member(softer, str(member), str(start), 1)
+    assert {p: p.stat().st_mtime_ns for p in member.rglob("reference/*.h5")} == {
+        p: t for p, t in stamps.items() if p.parent.name == "reference"
+    }
+    soft = read_run(branch_path(member, "kn50000", 0, 0))
+    q = soft.parameters
+    assert q["kn"] == 5e4 and q["kt"] == pytest.approx(q["kt_ratio"] * 5e4, rel=1e-12)
+    assert q["dt"] == pytest.approx(q["collision_time"] / 50.0, rel=1e-12)
+    assert q["dt"] > 1.9 * point.parameters["dt"]  # t_c ~ kn^-1/2
+    # the tangential displacements carry over, pushing with the new kt: far from lost (0)
+    assert 0.9 < soft.attrs["contact_history_restored"] < 1.1
+    assert soft.series.Delta[0] == pytest.approx(first.series.Delta[-1], abs=1e-9)
