@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stickslip.analysis.branched import PAIRED, TESTED_AS, first_slip_after, pairs
+from stickslip.analysis.branched import AFTER, PAIRED, TESTED_AS, first_slip_after, pairs
 from stickslip.analysis.ensemble import join_segments
 from stickslip.analysis.equivalence import UNDECIDED, paired_equivalence, slips_to_decide
 from stickslip.campaigns.backend import as_finished
@@ -67,6 +67,12 @@ class BranchSpec:
         Length of a branch's first part and of each further one [sqrt(d_p/g)].
     max_parts : int
         Parts a branch may take to reach a complete slip.
+    settle : float
+        How long after the branch point a slip must begin to be either side's next one
+        [sqrt(d_p/g)] (default :data:`~stickslip.analysis.branched.AFTER`: past a slip under
+        way at the point). A switch of ``kn`` needs longer: the layer, packed at the
+        reference's stiffness, settles to the new one, and the slips it sets off meanwhile are
+        not the stiffness's (docs/md.md, "Branched pairs").
     cache : str or None
         The packing cache (unused by runs from a state; kept for their jobs).
     """
@@ -78,6 +84,7 @@ class BranchSpec:
     t_branch: float = 60.0
     t_extend: float = 40.0
     max_parts: int = 4
+    settle: float = AFTER
     cache: str | None = None
 
     def __post_init__(self) -> None:
@@ -87,6 +94,8 @@ class BranchSpec:
             positive("t_extend", self.t_extend),
             in_range("max_parts", self.max_parts, 1, 100),
         ]
+        if self.max_parts >= 1 and self.t_branch > 0 and self.t_extend > 0:
+            problems.append(in_range("settle", self.settle, 0.0, self.horizon, high_open=True))
         if self.knob not in BRANCHABLE:
             problems.append(
                 f"knob = {self.knob!r} cannot be branched from a saved state; valid: "
@@ -155,7 +164,7 @@ def branch(spec: BranchSpec, member: Path, index: int, ranks: int = 1) -> list[R
         parts.append(
             run_or_resume(job, f"{member.name} {spec.branch_name} from {index} part {part}")
         )
-        if first_slip_after(join_segments(parts)) is not None:
+        if first_slip_after(join_segments(parts), spec.settle) is not None:
             break
     return parts
 
@@ -183,7 +192,7 @@ def run_member(
         )
     first = len(reference) - 1  # where the last branch point's reference goes on
     while (len(reference) - first) * spec.t_segment < spec.horizon and (
-        first_slip_after(join_segments(reference[first:]), horizon=spec.horizon) is None
+        first_slip_after(join_segments(reference[first:]), spec.settle, spec.horizon) is None
     ):
         reference.append(reference_segment(spec, member_path, start, len(reference), ranks))
     return len(reference)
@@ -276,7 +285,7 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
     reference, branched, record = [], [], {"members": {}}
     for name in members:
         points, cost = member_points(spec, Path(root) / name)
-        ref, other, kept = pairs(points, spec.t_segment, spec.horizon)
+        ref, other, kept = pairs(points, spec.t_segment, spec.horizon, spec.settle)
         reference += ref
         branched += other
         record["members"][name] = {
@@ -289,7 +298,7 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
     per_member = ", ".join(f"{n}: {len(r['kept'])}" for n, r in record["members"].items())
     lines = [
         f"{spec.knob} = {spec.value:g} branched from the finest at {len(reference)} pairs "
-        f"({per_member})",
+        f"({per_member}; each side's first slip begun {spec.settle:g} or more after the point)",
         "| statistic | reference | branch | paired difference, 90 % interval | verdict | r "
         "| pairs to decide it / to admit no difference | independent slips per setting to "
         "admit no difference | lag one |",

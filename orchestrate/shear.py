@@ -50,15 +50,15 @@ HISTORY_TOLERANCE = 1e-3  # |restored/written - 1| above this: not restored as w
 
 
 def _check_history(
-    eng: Engine, written: float, variant: str, source: str, stiffer: float = 1.0
+    eng: Engine, written: float, variant: str, source: str, kt_scale: float = 1.0
 ) -> float:
     """The fraction of the tangential contact force that the restart file restored (the
     deck's ``run 0`` summed it; ``written`` is the sum when the file was written); refuse to
     run if the history was lost.
 
-    A run from a state at another kn (``stiffer``, the new kt over the state's;
+    A run from a state at another kn (``kt_scale``, the new kt over the state's;
     :data:`~stickslip.orchestrate.launch.STATE_MAY_CHANGE`) pushes the same tangential
-    displacements with the new kt, so the fraction is taken of ``stiffer * written``; the
+    displacements with the new kt, so the fraction is taken of ``kt_scale * written``; the
     contacts' damping forces do not scale, so there it is not 1 (1.020 measured from a state
     of the cheap branched scene, kn 2e5 to 2e4): only the lost-history floor applies, and the
     fraction is recorded.
@@ -72,9 +72,9 @@ def _check_history(
     run file; beyond ``HISTORY_TOLERANCE`` it is refused (plain) or warned about (OpenMP).
     """
     restored = eng.global_scalar("ft_sum")
-    written *= stiffer
+    written *= kt_scale
     fraction = restored / written if written > 0 else 1.0
-    exact = abs(fraction - 1.0) <= HISTORY_TOLERANCE or stiffer != 1.0
+    exact = abs(fraction - 1.0) <= HISTORY_TOLERANCE or kt_scale != 1.0
     if fraction < HISTORY_LOST or (variant == "" and not exact):
         raise LammpsError(
             f"the contacts' tangential forces sum to {restored:.6g} after reading {source}, "
@@ -233,12 +233,12 @@ def run_md(
     root = mpi.rank() == 0
     saved = state or resume
     if saved is None:
-        restart, written, stiffer = packing.restart, packing.summary["ft_sum"], 1.0
+        restart, written, kt_scale = packing.restart, packing.summary["ft_sum"], 1.0
         variant, layer_depth = packing.summary["style_variant"], packing.layer_depth
         source = f"the packing {packing.folder}"
     else:
         restart, written = saved.restart, saved.checkpoint.ft_sum
-        stiffer = p.kt / (saved.parameters["kt_ratio"] * saved.parameters["kn"])
+        kt_scale = p.kt / (saved.parameters["kt_ratio"] * saved.parameters["kn"])
         variant = saved.run.attrs["pair_style_variant"]
         layer_depth = saved.run.attrs["layer_depth"]
         source = f"the state of {saved.path} at t = {saved.t:g}"
@@ -266,7 +266,7 @@ def run_md(
                 f"{resume.checkpoint.step}: the restart file does not belong to {resume.path}",
                 "read_restart",
             )
-        history_restored = _check_history(eng, written, variant, source, stiffer)
+        history_restored = _check_history(eng, written, variant, source, kt_scale)
         if resume is None:
             bins = DepthBins(p.bin_width, max(1, math.ceil(layer_depth / p.bin_width)))
         else:

@@ -20,8 +20,9 @@ the design's control: a step 0.2 % off the reference's changes no physics, yet i
 trajectories part from the reference's as chaotically as any other's, so its pairs must be
 admitted or undecided about 0, never show a difference (a bias of the design would show
 here). ``--kn 2e4`` branches the contact stiffness instead, at dt = t_c/50 of its own
-(softer, so longer) collision time. Resumable: the same command again reads what finished and
-resumes what stopped.
+(softer, so longer) collision time, pairing the first slips that begin ``--settle`` (default
+:data:`SETTLE`'s) after the point on both sides. Resumable: the same command again reads what
+finished and resumes what stopped (and runs a branch on if a longer ``--settle`` needs it).
 
     python studies/md_branched.py --scene paper --runs runs/md_branched --pairs 16
     python studies/md_branched.py --scene cheap --runs runs/md_branched_cheap --pairs 40
@@ -46,6 +47,7 @@ import sys
 from dataclasses import asdict, replace
 from pathlib import Path
 
+from stickslip.analysis.branched import AFTER
 from stickslip.campaigns.branched import BranchSpec, keep_members, run_members, study_table
 from stickslip.core.runformat import RunFileError, read_run
 from stickslip.orchestrate.jobs import MDJob, run_job
@@ -77,6 +79,13 @@ SCENES = {
     ),
 }
 """Each scene's study: t_c/25 branched from a t_c/50 chain."""
+
+SETTLE = {"dt_factor": AFTER, "kn": 10.0}
+"""How long after the point the next slip must begin, per knob [sqrt(d_p/g)]: past a slip under
+way for the time step; for kn about one mean wait, since a layer switched from kn = 2e5 to
+2e4 sets off weak slips while it settles: at the cheap point those beginning within 10 time
+units had onsets of 0.08-0.17 against the reference's 0.28-0.36, those after 10, 0.34 against
+0.40 (docs/md.md, "Branched pairs")."""
 
 
 def starts(scene: str, runs: Path, cache: str | None) -> dict[str, str]:
@@ -120,14 +129,19 @@ def main(argv: list[str] | None = None) -> int:
         help="branch the normal contact stiffness to KN [m_p g/d_p] instead of the time step "
         "(the reference's is 2e5)",
     )
+    parser.add_argument(
+        "--settle",
+        type=float,
+        help="pair the first slips that begin this long after the point [sqrt(d_p/g)] "
+        f"(default: {', '.join(f'{k} {v:g}' for k, v in SETTLE.items())})",
+    )
     parser.add_argument("--table", action="store_true", help="print the pairs' table, run nothing")
     parser.add_argument("--json", help="write the pairs and verdicts here (with --table, --keep)")
     parser.add_argument("--keep", help="copy the complete runs and the record here, run nothing")
     args = parser.parse_args(argv)
-    if args.kn is None:
-        spec = replace(SCENES[args.scene], value=args.dt_factor)
-    else:
-        spec = replace(SCENES[args.scene], knob="kn", value=args.kn)
+    knob, value = ("dt_factor", args.dt_factor) if args.kn is None else ("kn", args.kn)
+    settle = SETTLE[knob] if args.settle is None else args.settle
+    spec = replace(SCENES[args.scene], knob=knob, value=value, settle=settle)
     runs = Path(args.runs).resolve()
     members = [f"seed{s}" for s in SEEDS]
     if args.keep:

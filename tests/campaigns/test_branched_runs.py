@@ -24,6 +24,10 @@ def test_only_a_knob_a_saved_state_takes_is_branched():
         BranchSpec(knob="Lx", value=20.0)
     with pytest.raises(ParameterError, match="settings hold 'dt_factor': the study sets it"):
         BranchSpec(knob="dt_factor", value=25.0, settings={"dt_factor": 30.0})
+    with pytest.raises(
+        ParameterError, match=r"settle = 200.0 is outside the valid range \[0, 180\)"
+    ):
+        BranchSpec(knob="kn", value=2e4, settle=200.0)  # past the horizon: no slip could count
 
 
 def test_a_branch_starts_from_the_reference_state_with_only_the_step_changed(
@@ -40,6 +44,7 @@ def test_a_branch_starts_from_the_reference_state_with_only_the_step_changed(
         t_segment=0.2,
         t_branch=0.1,
         max_parts=1,
+        settle=0.0,  # within the 0.1 time units of the branch (the runs' mechanics only)
         cache=str(small_cache),
     )
     member = tmp_path / "member"

@@ -167,14 +167,14 @@ def test_the_slips_to_decide_make_the_interval_as_wide_as_the_room_left_by_the_d
     assert math.isinf(slips_to_decide(0.2, 0.1, difference=0.1))
 
 
-def _record(scene, value, reference, branch, cost_ratio=0.5):
+def _record(scene, value, reference, branch, cost_ratio=0.5, knob="dt_factor"):
     """A branched-pairs record (campaigns.branched.study_table's) of ``wait`` values."""
     return {
-        "scene": {"name": scene, "spec": {"knob": "dt_factor", "value": value}},
+        "scene": {"name": scene, "spec": {"knob": knob, "value": value}},
         "members": {
             "seed1": {
                 "reference": [{"wait": w} for w in reference],
-                f"dt_factor{value:g}": [{"wait": w} for w in branch],
+                f"{knob}{value:g}": [{"wait": w} for w in branch],
             }
         },
         "cost_ratio": cost_ratio,
@@ -202,3 +202,13 @@ def test_pairs_of_the_setting_the_table_chose_add_nothing(rng):
     record = _record("cheap", 35.0, reference, reference * 1.002, cost_ratio=0.6)  # below 0.7
     knobs, why = choose_knobs(ROWS, "period", 0.1, [record])
     assert knobs["dt_factor"] == 35.0 and "branched pairs" not in why
+
+
+def test_branched_pairs_of_the_contact_stiffness_choose_kn_alone(rng):
+    """kn pairs alike take kn = 2e4 where the table refused 5e4; the step stays the table's."""
+    reference = rng.uniform(40.0, 120.0, 30)
+    alike = reference * (1.0 + rng.normal(0.0, 0.01, 30))
+    record = _record("paper", 2e4, reference, alike, cost_ratio=0.3, knob="kn")
+    knobs, why = choose_knobs(ROWS, "period", 0.1, [record])
+    assert knobs == {"dt_factor": 35.0, "kn": 2e4}
+    assert "kn = 20000: admitted by branched pairs (0.30x its cost)" in why
