@@ -41,6 +41,13 @@ from stickslip.orchestrate.parameters import MDParameters
 
 MAX_ROUNDS = 50
 KNOB_SERIES = ("dt_factor", "kn", "depth")
+PAIRS_CHOOSE = ("dt_factor",)
+"""The knobs whose branched pairs may choose a setting: a time step's branch carries the
+reference's physics but for the step. A switch of kn leaves its trace on the next slips (the
+layer settles to the new stiffness): at the cheap point, even past a settle of 10 time
+units, kn = 2e4's pairs admit V_m (-2 % [-12, +8]) where independent packings prepared at
+2e4 measure -15 % [-24, -6], and their wait (+29 %) is no period (independent: -1 %), so kn's
+records are studies, not evidence for :func:`choose_knobs` (docs/md.md, "Branched pairs")."""
 
 
 def observed_spread(runs: list, statistic: str) -> tuple[float, float]:
@@ -145,9 +152,9 @@ def paired_evidence(
     (the mean over the records of its cost per time unit over the reference's) and
     ``verdicts``, (scene, :class:`~stickslip.analysis.equivalence.Equivalence`, pairs) per
     record, the paired rule at ``tolerance``; empty for a statistic the pairs do not
-    compare."""
+    compare, and for a knob whose pairs do not choose (:data:`PAIRS_CHOOSE`)."""
     judged = [name for name, tested in TESTED_AS.items() if tested == observable]
-    if not judged:
+    if not judged or knob not in PAIRS_CHOOSE:
         return {}
     name = judged[0]
     found: dict[float, dict] = {}

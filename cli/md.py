@@ -218,7 +218,8 @@ def add_subcommands(sub: argparse._SubParsersAction) -> None:
         metavar="RUN.h5",
         help="start a new run (t = 0, into --out) from the last checkpoint of RUN.h5 (its final "
         "state if complete): same packing, plate and spring, the spring's deflection carried "
-        "over; other options (V0, t-end, ...) default to RUN.h5's",
+        "over, the time step and kn free to change; other options (V0, t-end, ...) default "
+        "to RUN.h5's",
     )
     r.add_argument(
         "--seeds",

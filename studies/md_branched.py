@@ -35,7 +35,8 @@ finished and resumes what stopped (and runs a branch on if a longer ``--settle``
 ``--keep DIR`` runs nothing: it copies the complete runs (and the last reference segment's
 restart file of each member; the cheap scene's start runs without theirs) to DIR and writes
 the table's record to ``data/tradeoff/md_branched_<scene>_<knob><value>.json`` (or ``--json``),
-which ``stickslip scene`` reads for its knobs.
+which ``stickslip scene`` reads for its knobs; a kn study's record goes to ``DIR/kn<value>.json``
+instead: kn's pairs do not choose (:data:`~stickslip.campaigns.md_answers.PAIRS_CHOOSE`).
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ from pathlib import Path
 
 from stickslip.analysis.branched import AFTER
 from stickslip.campaigns.branched import BranchSpec, keep_members, run_members, study_table
+from stickslip.campaigns.md_answers import PAIRS_CHOOSE
 from stickslip.core.runformat import RunFileError, read_run
 from stickslip.orchestrate.jobs import MDJob, run_job
 from stickslip.orchestrate.parameters import MDParameters
@@ -149,8 +151,10 @@ def main(argv: list[str] | None = None) -> int:
         for start in sorted(runs.glob("seed*-start.h5")):  # the cheap scene's, for the record
             copied.append(Path(args.keep) / start.name)
             shutil.copyfile(start, copied[-1])
-        args.json = args.json or str(
+        args.json = args.json or str(  # a knob whose pairs do not choose: kept with its runs
             ROOT / RECORD.format(scene=args.scene, branch=spec.branch_name)
+            if spec.knob in PAIRS_CHOOSE
+            else Path(args.keep) / f"{spec.branch_name}.json"
         )
         print(f"{len(copied)} files copied to {args.keep}")
         runs = Path(args.keep)

@@ -204,11 +204,19 @@ def test_pairs_of_the_setting_the_table_chose_add_nothing(rng):
     assert knobs["dt_factor"] == 35.0 and "branched pairs" not in why
 
 
-def test_branched_pairs_of_the_contact_stiffness_choose_kn_alone(rng):
-    """kn pairs alike take kn = 2e4 where the table refused 5e4; the step stays the table's."""
+def test_branched_pairs_of_the_contact_stiffness_never_choose_kn(rng):
+    """kn pairs alike to 1 % do not take kn = 2e4 (a switch of stiffness leaves its trace on
+    the next slips: PAIRS_CHOOSE), nor does the reason cite them; the step's pairs still do."""
     reference = rng.uniform(40.0, 120.0, 30)
     alike = reference * (1.0 + rng.normal(0.0, 0.01, 30))
-    record = _record("paper", 2e4, reference, alike, cost_ratio=0.3, knob="kn")
-    knobs, why = choose_knobs(ROWS, "period", 0.1, [record])
-    assert knobs == {"dt_factor": 35.0, "kn": 2e4}
-    assert "kn = 20000: admitted by branched pairs (0.30x its cost)" in why
+    soft = _record("paper", 2e4, reference, alike, cost_ratio=0.3, knob="kn")
+    knobs, why = choose_knobs(ROWS, "period", 0.1, [soft])
+    assert knobs == {"dt_factor": 35.0, "kn": 2e5} and "branched pairs" not in why
+    both = [
+        soft,
+        _record("paper", 25.0, reference, alike),
+        _record("cheap", 25.0, reference, alike),
+    ]
+    knobs, why = choose_knobs(ROWS, "period", 0.1, both)
+    assert knobs == {"dt_factor": 25.0, "kn": 2e5}
+    assert "kn = 20000:" not in why and "kn = 20000 " not in why
