@@ -55,8 +55,8 @@ STATE_MAY_CHANGE = ("dt", "dt_factor", "kn")
 """The packing's fields a run from a saved state may change: the time step (the deck resets the
 step counter there; only the packing's preparation, which that run does not repeat, used it)
 and the normal contact stiffness (the deck states the contact law again, kt = kt_ratio kn with
-it, and the contacts' history, their tangential displacements, carries over; the overlaps
-settle to the new stiffness within a few collision times)."""
+it, and the contacts' history, their tangential displacements, carries over; the layer then
+settles to the new stiffness, which sets off slips of its own: docs/md.md, "Branched pairs")."""
 KEPT_FROM_STATE = (
     *(f for f in MDParameters.PACKING_FIELDS if f not in STATE_MAY_CHANGE),
     "kappa",

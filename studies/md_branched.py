@@ -84,10 +84,10 @@ SCENES = {
 
 SETTLE = {"dt_factor": AFTER, "kn": 10.0}
 """How long after the point the next slip must begin, per knob [sqrt(d_p/g)]: past a slip under
-way for the time step; for kn about one mean wait, since a layer switched from kn = 2e5 to
-2e4 sets off weak slips while it settles: at the cheap point those beginning within 10 time
-units had onsets of 0.08-0.17 against the reference's 0.28-0.36, those after 10, 0.34 against
-0.40 (docs/md.md, "Branched pairs")."""
+way for the time step; for kn about one mean wait of the cheap point, since a layer switched
+from kn = 2e5 to 2e4 sets off weak slips while it settles to the new stiffness: from the same
+branches, the onset's paired difference is -43 % at a settle of 0.5 and -14 % at 10, the
+independent trade study's -17 % (docs/md.md, "Branched pairs")."""
 
 
 def starts(scene: str, runs: Path, cache: str | None) -> dict[str, str]:
