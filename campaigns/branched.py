@@ -15,8 +15,9 @@ Only knobs a saved state can take are branched
 (:data:`~stickslip.orchestrate.launch.STATE_MAY_CHANGE`): the time step (``dt_factor``) and
 the normal contact stiffness (``kn``; its branches step at ``dt_factor`` of their own
 collision time), not the layer's size. A ``kn`` branch starts from a layer packed and sheared
-at the reference's stiffness, so it measures the stiffness's effect on the next slip, not on
-the packing it would have built up over many.
+at the reference's stiffness, and its next slips carry the switch (``settle`` waits out the
+worst of it): they do not measure the stiffness's own slips, and choose no knob
+(:data:`~stickslip.campaigns.md_answers.PAIRS_CHOOSE`).
 
 A member (one start state) is ``ROOT/<name>/reference/segment<K>.h5`` and
 ``ROOT/<name>/<knob><value>/from<K>/part<J>.h5``, the branch from the end of reference
