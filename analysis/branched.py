@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -123,3 +124,12 @@ def pairs(
             kept.append(index)
             last_end = clock + ref.end
     return reference, branched, kept
+
+
+def recorded_looks(record: Mapping) -> list[int]:
+    """The pairs at which a branched study's verdicts were recorded: ``looks`` of its
+    ``record`` (:func:`stickslip.campaigns.branched.study_table`'s); a record from before
+    looks were kept counts as one look, at its own pairs."""
+    if "looks" in record:
+        return [int(n) for n in record["looks"]]
+    return [sum(len(m["reference"]) for m in record["members"].values())]

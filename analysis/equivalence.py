@@ -22,6 +22,13 @@ difference is taken pair by pair, d = mean(x)/mean(x_0) - 1 with its error from 
 scatter, and the interval uses Student's t on n - 1 degrees of freedom. Partners that are
 alike (correlation r) make the interval narrower: sqrt(2 (1 - r)) times the independent one at
 the same number of slips on each side.
+
+**Looks.** A study that reads its verdict, finds it undecided and runs on until it decides
+gets more than one chance to admit a setting that is in truth at the margin of the
+tolerance. Each look's interval is then taken at :func:`confidence_after_looks` (Bonferroni
+over the looks: at two looks 95 %, at three 96.7 %), so that over all of them that chance
+stays at most 5 % each way. A verdict's ``more_slips`` is at its own look's confidence; running
+on makes one more look, at a higher confidence, so it takes more than that.
 """
 
 from __future__ import annotations
@@ -47,7 +54,7 @@ class Equivalence:
     difference : float
         The relative difference d = x/x_0 - 1.
     low, high : float
-        Its 90 % confidence interval.
+        Its confidence interval (at ``confidence``).
     tolerance : float
         The relative tolerance asked.
     verdict : str
@@ -56,6 +63,8 @@ class Equivalence:
         For an undecided one, the factor of slips (over those behind the errors now) that
         would settle it at the measured difference; 1 where decided, inf where the difference
         sits on the tolerance itself.
+    confidence : float
+        The interval's confidence (:data:`CONFIDENCE`, or more after several looks).
     """
 
     difference: float
@@ -64,12 +73,16 @@ class Equivalence:
     tolerance: float
     verdict: str
     more_slips: float
+    confidence: float = CONFIDENCE
 
     def text(self) -> str:
         """The verdict in words, with the interval."""
         interval = f"[{self.low:+.3g}, {self.high:+.3g}] against +-{self.tolerance:g}"
         if self.verdict != UNDECIDED:
-            return f"{self.verdict} (90 % interval of the relative difference {interval})"
+            return (
+                f"{self.verdict} ({100 * self.confidence:.3g} % interval of the relative "
+                f"difference {interval})"
+            )
         more = (
             "no number of slips"
             if math.isinf(self.more_slips)
@@ -104,7 +117,7 @@ def equivalence(
     )
     d = value / finest - 1.0
     s = math.hypot(sem / finest, value * finest_sem / finest**2)
-    return _verdict(d, s, float(norm.ppf(1.0 - (1.0 - confidence) / 2.0)), tolerance)
+    return _verdict(d, s, float(norm.ppf(1.0 - (1.0 - confidence) / 2.0)), tolerance, confidence)
 
 
 def paired_equivalence(
@@ -134,19 +147,36 @@ def paired_equivalence(
     d = float(x.mean()) / mean0 - 1.0
     u = (x - (1.0 + d) * x0) / mean0
     s = float(u.std(ddof=1)) / math.sqrt(n)
-    return _verdict(d, s, float(t.ppf(1.0 - (1.0 - confidence) / 2.0, n - 1)), tolerance)
+    z = float(t.ppf(1.0 - (1.0 - confidence) / 2.0, n - 1))
+    return _verdict(d, s, z, tolerance, confidence)
 
 
-def _verdict(d: float, s: float, z: float, tolerance: float) -> Equivalence:
+def confidence_after_looks(looks: int, confidence: float = CONFIDENCE) -> float:
+    """The confidence of each look's interval in a study whose verdict was read ``looks``
+    times, at growing numbers of slips, each undecided look followed by more runs (module
+    docstring): 1 - (1 - ``confidence``)/looks, so that a setting at the margin of the
+    tolerance is admitted by any of the looks with a chance of at most (1 - ``confidence``)/2
+    each way (Bonferroni).
+
+    Raises
+    ------
+    ParameterError
+        ``looks`` below 1.
+    """
+    raise_problems([None if looks >= 1 else f"looks = {looks}: valid >= 1"])
+    return 1.0 - (1.0 - confidence) / looks
+
+
+def _verdict(d: float, s: float, z: float, tolerance: float, confidence: float) -> Equivalence:
     """The verdict for a relative difference ``d`` with error ``s`` and interval d +- z s."""
     low, high = d - z * s, d + z * s
     if -tolerance < low and high < tolerance:
-        return Equivalence(d, low, high, tolerance, ADMITTED, 1.0)
+        return Equivalence(d, low, high, tolerance, ADMITTED, 1.0, confidence)
     if low >= tolerance or high <= -tolerance:
-        return Equivalence(d, low, high, tolerance, REFUSED, 1.0)
+        return Equivalence(d, low, high, tolerance, REFUSED, 1.0, confidence)
     gap = abs(abs(d) - tolerance)  # what z s must shrink to, either way
     more = math.inf if gap == 0 else (z * s / gap) ** 2
-    return Equivalence(d, low, high, tolerance, UNDECIDED, more)
+    return Equivalence(d, low, high, tolerance, UNDECIDED, more, confidence)
 
 
 def slips_to_decide(

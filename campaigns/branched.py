@@ -31,7 +31,7 @@ import math
 import os
 import shutil
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -39,7 +39,12 @@ import numpy as np
 
 from stickslip.analysis.branched import AFTER, PAIRED, TESTED_AS, first_slip_after, pairs
 from stickslip.analysis.ensemble import join_segments
-from stickslip.analysis.equivalence import UNDECIDED, paired_equivalence, slips_to_decide
+from stickslip.analysis.equivalence import (
+    UNDECIDED,
+    confidence_after_looks,
+    paired_equivalence,
+    slips_to_decide,
+)
 from stickslip.campaigns.backend import as_finished
 from stickslip.campaigns.md_answers import DEFAULT_TOLERANCES
 from stickslip.core.runformat import Run
@@ -275,14 +280,22 @@ def _lag_one(differences: np.ndarray, lengths: list[int]) -> float:
     return float(np.corrcoef(a, b)[0, 1]) if len(a) >= 3 else math.nan
 
 
-def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -> tuple[str, dict]:
-    """The paired verdicts of a branched study in ``root`` (its members by name): a line per
-    statistic with the pairs, both means, the paired relative difference and its 90 %
+def study_table(
+    spec: BranchSpec, root: str | os.PathLike, members: list[str], looks: Iterable[int] = ()
+) -> tuple[str, dict]:
+    """The paired verdicts of a branched study in ``root`` (its members by name), and its
+    record (every pair, the verdicts, the costs, ``looks``).
+
+    A line per statistic: the pairs, both means, the paired relative difference and its
     interval at the default tolerance (``wait`` at the period's), the pairs' correlation, the
-    pairs it would take to decide at that difference, the pairs and the independent slips per
-    setting that would admit a setting of no difference (the interval's half-width reaching
-    the tolerance: the design's gain), the lag-one correlation of successive differences; and
-    the record (every pair, the verdicts, the costs)."""
+    pairs it would take to decide at that difference (at the next look's confidence), the
+    pairs and the independent slips per setting that would admit a setting of no difference
+    (the interval's half-width reaching the tolerance: the design's gain), and the lag-one
+    correlation of successive differences. ``looks``: the pairs at which the study's verdicts
+    were recorded before (:func:`~stickslip.analysis.branched.recorded_looks`); with this
+    one's they set the intervals' confidence
+    (:func:`~stickslip.analysis.equivalence.confidence_after_looks`: 90 % at one look).
+    """
     reference, branched, record = [], [], {"members": {}}
     for name in members:
         points, cost = member_points(spec, Path(root) / name)
@@ -297,12 +310,17 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
             "cost": cost,
         }
     per_member = ", ".join(f"{n}: {len(r['kept'])}" for n, r in record["members"].items())
+    record["looks"] = sorted({*looks, len(reference)} - {0})  # no pairs: no verdict to look at
+    confidence = confidence_after_looks(max(len(record["looks"]), 1))
     lines = [
         f"{spec.knob} = {spec.value:g} branched from the finest at {len(reference)} pairs "
-        f"({per_member}; each side's first slip begun {spec.settle:g} or more after the point)",
-        "| statistic | reference | branch | paired difference, 90 % interval | verdict | r "
-        "| pairs to decide it / to admit no difference | independent slips per setting to "
-        "admit no difference | lag one |",
+        f"({per_member}; each side's first slip begun {spec.settle:g} or more after the point); "
+        f"verdicts recorded at {', '.join(map(str, record['looks']))} pairs: "
+        f"{100 * confidence:.3g} % intervals",
+        f"| statistic | reference | branch | paired difference, {100 * confidence:.3g} % interval "
+        "| verdict | r "
+        "| pairs to decide it (next look) / to admit no difference "
+        "| independent slips per setting to admit no difference | lag one |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     record["verdicts"] = {}
@@ -313,11 +331,14 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
         if len(x) < 3:
             lines.append(f"| {name} | {len(x)} pairs: too few |")
             continue
-        found = paired_equivalence(x, x0, tolerance)
+        found = paired_equivalence(x, x0, tolerance, confidence)
         r = float(np.corrcoef(x, x0)[0, 1])
         spread = float(x0.std(ddof=1) / abs(x0.mean()))
         lag = _lag_one(x - x0, [len(m["kept"]) for m in record["members"].values()])
-        need = len(x) * found.more_slips
+        later = paired_equivalence(
+            x, x0, tolerance, confidence_after_looks(len(record["looks"]) + 1)
+        )
+        need = len(x) * later.more_slips  # running on is one more look: at its confidence
         half = (found.high - found.low) / 2.0
         need_none = len(x) * (half / tolerance) ** 2  # the pairs that admit d = 0 just
         record["verdicts"][name] = {
@@ -328,7 +349,7 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
             "lag_one": lag,
             "pairs_to_decide": need,
             "pairs_to_admit_none": need_none,
-            "independent_slips_per_setting": slips_to_decide(spread, tolerance),
+            "independent_slips_per_setting": slips_to_decide(spread, tolerance, 0.0, confidence),
         }
         lines.append(
             f"| {name} | {x0.mean():.4g} +- {x0.std(ddof=1) / math.sqrt(len(x0)):.2g} "
@@ -336,7 +357,7 @@ def study_table(spec: BranchSpec, root: str | os.PathLike, members: list[str]) -
             f"| {found.difference:+.3f} [{found.low:+.3f}, {found.high:+.3f}] against "
             f"+-{tolerance:g} | {found.verdict} | {r:.2f} | "
             f"{'-' if found.verdict != UNDECIDED else f'{need:.0f}'} / {need_none:.0f} "
-            f"| {slips_to_decide(spread, tolerance):.0f} | {lag:+.2f} |"
+            f"| {slips_to_decide(spread, tolerance, 0.0, confidence):.0f} | {lag:+.2f} |"
         )
     costs = [m["cost"] for m in record["members"].values()]
     ref_s = sum(c["reference"]["wall_s"] for c in costs) / sum(

@@ -28,9 +28,15 @@ from pathlib import Path
 
 import numpy as np
 
-from stickslip.analysis.branched import TESTED_AS
+from stickslip.analysis.branched import TESTED_AS, recorded_looks
 from stickslip.analysis.ensemble import join_segments, pooled_statistics
-from stickslip.analysis.equivalence import ADMITTED, UNDECIDED, Equivalence, paired_equivalence
+from stickslip.analysis.equivalence import (
+    ADMITTED,
+    UNDECIDED,
+    Equivalence,
+    confidence_after_looks,
+    paired_equivalence,
+)
 from stickslip.analysis.equivalence import equivalence as test_equivalence
 from stickslip.analysis.observables import default_tolerances, get, measured_by
 from stickslip.analysis.slips import event_values
@@ -151,8 +157,9 @@ def paired_evidence(
     (:func:`stickslip.campaigns.branched.study_table`'s, with their scene): ``cost_ratio``
     (the mean over the records of its cost per time unit over the reference's) and
     ``verdicts``, (scene, :class:`~stickslip.analysis.equivalence.Equivalence`, pairs) per
-    record, the paired rule at ``tolerance``; empty for a statistic the pairs do not
-    compare, and for a knob whose pairs do not choose (:data:`PAIRS_CHOOSE`)."""
+    record, the paired rule at ``tolerance`` with the confidence of the record's looks
+    (:func:`~stickslip.analysis.equivalence.confidence_after_looks`); empty for a statistic
+    the pairs do not compare, and for a knob whose pairs do not choose (:data:`PAIRS_CHOOSE`)."""
     judged = [name for name, tested in TESTED_AS.items() if tested == observable]
     if not judged or knob not in PAIRS_CHOOSE:
         return {}
@@ -170,7 +177,8 @@ def paired_evidence(
             continue
         entry = found.setdefault(float(spec["value"]), {"costs": [], "verdicts": []})
         entry["costs"].append(record["cost_ratio"])
-        verdict = paired_equivalence(x, x0, tolerance)
+        confidence = confidence_after_looks(len(recorded_looks(record)))
+        verdict = paired_equivalence(x, x0, tolerance, confidence)
         entry["verdicts"].append((record["scene"]["name"], verdict, len(x)))
     for entry in found.values():
         entry["cost_ratio"] = float(np.mean(entry.pop("costs")))

@@ -37,6 +37,10 @@ restart file of each member; the cheap scene's start runs without theirs) to DIR
 the table's record to ``data/tradeoff/md_branched_<scene>_<knob><value>.json`` (or ``--json``),
 which ``stickslip scene`` reads for its knobs; a kn study's record goes to ``DIR/kn<value>.json``
 instead: kn's pairs do not choose (:data:`~stickslip.campaigns.md_answers.PAIRS_CHOOSE`).
+The record keeps the pairs at which verdicts were recorded (``looks``): a study run on after
+an undecided verdict takes its intervals at the confidence of its looks
+(:func:`~stickslip.analysis.equivalence.confidence_after_looks`), and ``--table`` reads the
+looks of the record ``--keep`` would write.
 """
 
 from __future__ import annotations
@@ -48,7 +52,7 @@ import sys
 from dataclasses import asdict, replace
 from pathlib import Path
 
-from stickslip.analysis.branched import AFTER
+from stickslip.analysis.branched import AFTER, recorded_looks
 from stickslip.campaigns.branched import BranchSpec, keep_members, run_members, study_table
 from stickslip.campaigns.md_answers import PAIRS_CHOOSE
 from stickslip.core.runformat import RunFileError, read_run
@@ -146,24 +150,29 @@ def main(argv: list[str] | None = None) -> int:
     spec = replace(SCENES[args.scene], knob=knob, value=value, settle=settle)
     runs = Path(args.runs).resolve()
     members = [f"seed{s}" for s in SEEDS]
+    record_path = Path(
+        args.json
+        or (  # a knob whose pairs do not choose: its record is kept with its runs
+            ROOT / RECORD.format(scene=args.scene, branch=spec.branch_name)
+            if spec.knob in PAIRS_CHOOSE
+            else Path(args.keep or runs) / f"{spec.branch_name}.json"
+        )
+    )
     if args.keep:
         copied = keep_members(runs, members, args.keep)
         for start in sorted(runs.glob("seed*-start.h5")):  # the cheap scene's, for the record
             copied.append(Path(args.keep) / start.name)
             shutil.copyfile(start, copied[-1])
-        args.json = args.json or str(  # a knob whose pairs do not choose: kept with its runs
-            ROOT / RECORD.format(scene=args.scene, branch=spec.branch_name)
-            if spec.knob in PAIRS_CHOOSE
-            else Path(args.keep) / f"{spec.branch_name}.json"
-        )
         print(f"{len(copied)} files copied to {args.keep}")
         runs = Path(args.keep)
     if args.table or args.keep:
-        text, record = study_table(spec, runs, members)
+        earlier = json.loads(record_path.read_text()) if record_path.is_file() else None
+        looks = recorded_looks(earlier) if earlier else []
+        text, record = study_table(spec, runs, members, looks)
         print(text)
-        if args.json:
+        if args.json or args.keep:
             record["scene"] = {"name": args.scene, "spec": asdict(spec), "seeds": SEEDS}
-            Path(args.json).write_text(json.dumps(record, indent=1))
+            record_path.write_text(json.dumps(record, indent=1))
         return 0
     found = starts(args.scene, runs, args.cache)
     done = run_members(spec, runs, found, args.pairs, say=lambda text: print(text, flush=True))

@@ -12,6 +12,7 @@ from stickslip.analysis.equivalence import (
     ADMITTED,
     REFUSED,
     UNDECIDED,
+    confidence_after_looks,
     equivalence,
     paired_equivalence,
     slips_to_decide,
@@ -108,6 +109,30 @@ def test_paired_rule_never_refuses_a_setting_that_changes_nothing(rng):
     assert verdicts.count(REFUSED) == 0 and verdicts.count(ADMITTED) >= 0.95 * 300
 
 
+def test_looks_keep_a_study_that_ran_on_from_admitting_a_setting_at_the_margin(rng):
+    """A study that reads its verdict at 20 pairs and, undecided, runs on to 40 and reads it
+    again admits a setting 10 % off (on the tolerance) more often than 5 % at 90 % each look;
+    at the looks' confidence (95 % each) at most 5 %, and one look's interval stays 90 %."""
+    tolerance = 0.1
+
+    def admitted(confidence):
+        setting, finest = _pairs(rng, 40, tolerance, 0.9)
+        first = paired_equivalence(setting[:20], finest[:20], tolerance, confidence)
+        if first.verdict != UNDECIDED:
+            return first.verdict == ADMITTED
+        return paired_equivalence(setting, finest, tolerance, confidence).verdict == ADMITTED
+
+    studies = 4000
+    naive = sum(admitted(0.90) for _ in range(studies)) / studies
+    charged = sum(admitted(confidence_after_looks(2)) for _ in range(studies)) / studies
+    assert naive > 0.065 and charged < 0.05
+    assert confidence_after_looks(1) == 0.90 and confidence_after_looks(3) == pytest.approx(
+        1.0 - 0.1 / 3.0
+    )
+    with pytest.raises(ParameterError, match="looks = 0: valid >= 1"):
+        confidence_after_looks(0)
+
+
 def test_paired_rule_refuses_bad_input_naming_it():
     with pytest.raises(ParameterError, match="pairs = 2"):
         paired_equivalence([1.0, 2.0], [1.0, 2.0], 0.1)
@@ -167,9 +192,9 @@ def test_the_slips_to_decide_make_the_interval_as_wide_as_the_room_left_by_the_d
     assert math.isinf(slips_to_decide(0.2, 0.1, difference=0.1))
 
 
-def _record(scene, value, reference, branch, cost_ratio=0.5, knob="dt_factor"):
+def _record(scene, value, reference, branch, cost_ratio=0.5, knob="dt_factor", **more):
     """A branched-pairs record (campaigns.branched.study_table's) of ``wait`` values."""
-    return {
+    return more | {
         "scene": {"name": scene, "spec": {"knob": knob, "value": value}},
         "members": {
             "seed1": {
@@ -220,3 +245,22 @@ def test_branched_pairs_of_the_contact_stiffness_never_choose_kn(rng):
     knobs, why = choose_knobs(ROWS, "period", 0.1, both)
     assert knobs == {"dt_factor": 25.0, "kn": 2e5}
     assert "kn = 20000:" not in why and "kn = 20000 " not in why
+
+
+def test_a_record_looked_at_twice_admits_at_the_confidence_of_its_looks(rng):
+    """Waits 3 % apart with a paired error of 3.7 %, their interval inside +-10 % at 90 %
+    (+9.4 %) but not at 95 % (+10.7 %): the record whose verdict was recorded at 15 pairs
+    before (two looks) does not take dt_factor 25; the same pairs looked at once do, and a
+    record without looks counts as one."""
+    reference = rng.uniform(40.0, 120.0, 30)
+    share = rng.normal(size=30)
+    share = 0.205 * (share - share.mean()) / share.std(ddof=1)  # each pair's, exactly
+    branch = 1.03 * reference + reference.mean() * share
+    once = paired_equivalence(branch, reference, 0.1)
+    twice = paired_equivalence(branch, reference, 0.1, confidence_after_looks(2))
+    assert once.verdict == ADMITTED and twice.verdict == UNDECIDED and twice.confidence == 0.95
+    knobs, why = choose_knobs(ROWS, "period", 0.1, [_record("paper", 25.0, reference, branch)])
+    assert knobs["dt_factor"] == 25.0 and "90 % interval" in why
+    looked = _record("paper", 25.0, reference, branch, looks=[15, 30])
+    knobs, why = choose_knobs(ROWS, "period", 0.1, [looked])
+    assert knobs["dt_factor"] == 35.0 and "the paper scene's 30 pairs not enough slips" in why
