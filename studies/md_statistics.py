@@ -18,23 +18,37 @@ rule could admit a setting that changes nothing
 (:func:`stickslip.analysis.equivalence.slips_to_decide`), with the simulated time that many
 slips take at the scene's mean period.
 
+``--from-chain V0,KAPPA=FOLDER`` runs nothing for that scene: its members are the reference
+chains of the branched study in FOLDER (:mod:`stickslip.campaigns.branched`,
+``seedS/reference/segmentK.h5``, at the default step), and ``OUT/<scene>/seedS`` links to
+them, an ensemble folder as the others. ``--compare FINEST`` prints, per scene and
+statistic, the equivalence rule's verdict on OUT's statistics against FINEST's
+(:func:`stickslip.analysis.equivalence.equivalence`, at each statistic's tolerance): are the
+statistics at OUT's step those at FINEST's?
+
     python studies/md_statistics.py --runs runs/md_statistics --out data/md_statistics
     python studies/md_statistics.py --out data/md_statistics --table
     python studies/md_statistics.py --out data/md_statistics --power
+    python studies/md_statistics.py --out data/md_statistics_dt_factor50 --dt-factor 50 \
+        --from-chain 0.01,2.7=data/md_branched/paper --scene 0.01,2.7
+    python studies/md_statistics.py --out data/md_statistics \
+        --compare data/md_statistics_dt_factor50
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
 
 from stickslip.analysis.ensemble import pooled_statistics
-from stickslip.analysis.equivalence import slips_to_decide
+from stickslip.analysis.equivalence import UNDECIDED, equivalence, slips_to_decide
 from stickslip.analysis.observables import CROSSCHECK, get
 from stickslip.analysis.slips import event_values
+from stickslip.campaigns.crosscheck import md_runs
 from stickslip.campaigns.ensemble import EnsembleSpec, extend_until_slips, keep_segments
 from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.atomic import write_text_atomic
@@ -125,6 +139,39 @@ def power_table(scenes: dict) -> str:
     return "\n".join(lines)
 
 
+def compare_table(scenes: dict, finest: dict) -> str:
+    """Per scene both records hold and cross-check statistic: the statistic in ``scenes``
+    against ``finest``'s (mean +- standard error, slips), the relative difference, its 90 %
+    interval against the statistic's tolerance and the verdict (undecided: with the factor of
+    slips that would settle it)."""
+    lines = [
+        "| scene | statistic | this step | finest step | difference [90 % interval] | verdict |",
+        "|---" * 6 + "|",
+    ]
+    for name in [n for n in scenes if n in finest]:
+        for observable in map(get, CROSSCHECK):
+            a, b = (record[name]["statistics"][observable.key] for record in (scenes, finest))
+            found = equivalence(a["mean"], a["sem"], b["mean"], b["sem"], observable.tolerance)
+            more = f" ({found.more_slips:.2g}x the slips)" if found.verdict == UNDECIDED else ""
+            lines.append(
+                f"| {name} | {observable.heading} | {a['mean']:.3g} +- {a['sem']:.2g} ({a['n']}) "
+                f"| {b['mean']:.3g} +- {b['sem']:.2g} ({b['n']}) | {100 * found.difference:+.1f} % "
+                f"[{100 * found.low:+.1f}, {100 * found.high:+.1f}] against "
+                f"+-{100 * observable.tolerance:g} % | {found.verdict}{more} |"
+            )
+    return "\n".join(lines)
+
+
+def link_chain(chain: Path, folder: Path) -> None:
+    """Make ``folder`` an ensemble folder of the branched study ``chain``'s reference chains:
+    ``folder/seedS`` a relative link to ``chain/seedS/reference``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for member in sorted(chain.glob("seed*")):
+        link = folder / member.name
+        if (member / "reference").is_dir() and not link.is_symlink():
+            link.symlink_to(os.path.relpath(member / "reference", folder))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("runs") / "md_statistics")
@@ -139,12 +186,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--power", action="store_true", help="print the slips a knob series needs, run nothing"
     )
+    parser.add_argument(
+        "--from-chain",
+        metavar="V0,KAPPA=FOLDER",
+        help="read that scene from a branched study's reference chains, run nothing for it",
+    )
+    parser.add_argument(
+        "--compare", type=Path, metavar="FINEST", help="print OUT's verdicts against FINEST's"
+    )
     args = parser.parse_args(argv)
     record_path = args.out / "statistics.json"
-    if args.table or args.power:
+    if args.table or args.power or args.compare:
         scenes = json.loads(record_path.read_text())["scenes"]
-        print(markdown_table(scenes) if args.table else power_table(scenes))
+        if args.compare:
+            finest = json.loads((args.compare / "statistics.json").read_text())["scenes"]
+            print(compare_table(scenes, finest))
+        else:
+            print(markdown_table(scenes) if args.table else power_table(scenes))
         return 0
+    chains = {}
+    if args.from_chain:
+        scene, chain = args.from_chain.split("=", 1)
+        chains[tuple(float(x) for x in scene.split(","))] = Path(chain)
     scenes = SCENES
     if args.scene:
         V0, kappa = (float(x) for x in args.scene.split(","))
@@ -158,9 +221,23 @@ def main(argv: list[str] | None = None) -> int:
         spec = EnsembleSpec(settings, tuple(range(1, args.seeds + 1)), t_segment, args.cache)
         folder = scene_folder(args.runs, V0, kappa)
         start = time.perf_counter()
-        runs, rounds = extend_until_slips(
-            spec, folder, args.slips, max_rounds=args.max_rounds, say=say
-        )
+        if (V0, kappa) in chains:
+            folder = scene_folder(args.out, V0, kappa)
+            link_chain(chains[(V0, kappa)], folder)
+            runs = md_runs(folder)
+            rounds = len(list((folder / "seed1").glob("segment*.h5")))
+            t_segment = runs[0].parameters["t_end"] / rounds  # the chain's segments
+            found = {name: runs[0].parameters[name] for name in settings}
+            if found["dt_factor"] != args.dt_factor:
+                parser.error(
+                    f"--from-chain: the chain's dt_factor = {found['dt_factor']:g}, "
+                    f"not --dt-factor {args.dt_factor:g}"
+                )
+            settings = {**found, "chain": str(chains[(V0, kappa)])}
+        else:
+            runs, rounds = extend_until_slips(
+                spec, folder, args.slips, max_rounds=args.max_rounds, say=say
+            )
         pooled = pooled_statistics(runs)
         events = events_per_seed(runs)
         results[f"V0={V0:g} kappa={kappa:g}"] = {
@@ -180,7 +257,10 @@ def main(argv: list[str] | None = None) -> int:
             "folder": str(folder),
             "kept": folder.name,
         }
-        keep_segments(folder, spec.seeds, args.out / folder.name)
+        if (V0, kappa) not in chains:
+            keep_segments(folder, spec.seeds, args.out / folder.name)
+        order = [f"V0={v:g} kappa={k:g}" for v, k in SCENES]  # the tables' column order
+        results = dict(sorted(results.items(), key=lambda item: order.index(item[0])))
         write_record(record_path, "studies/md_statistics.py", argv, scenes=results)
     return 0
 
