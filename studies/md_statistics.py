@@ -52,7 +52,8 @@ from stickslip.campaigns.crosscheck import md_runs
 from stickslip.campaigns.ensemble import EnsembleSpec, extend_until_slips, keep_segments
 from stickslip.continuum.parameters import ContinuumParameters
 from stickslip.core.atomic import write_text_atomic
-from stickslip.core.runformat import git_commit
+from stickslip.core.runformat import git_commit, read_run
+from stickslip.core.validation import ParameterError
 
 # (V0, kappa): segment length [sqrt(d_p/g)], a few of the periods seen at 3000 grains, so that
 # two or three rounds of two seeds hold 20 slips (V0 = 0.01 needs ~2 x 400: period ~60-75)
@@ -172,6 +173,40 @@ def link_chain(chain: Path, folder: Path) -> None:
             link.symlink_to(os.path.relpath(member / "reference", folder))
 
 
+def chain_scenes(text: str, dt_factor: float) -> dict[tuple[float, float], Path]:
+    """``--from-chain``'s ``V0,KAPPA=FOLDER`` as {(V0, kappa): FOLDER}, checked before any
+    work: a scene of :data:`SCENES`, a folder holding ``seedS/reference/segment000.h5``, run
+    at ``dt_factor``.
+
+    Raises
+    ------
+    ParameterError
+        Any of those not so, naming it.
+    """
+    scene, _, folder = text.partition("=")
+    try:
+        V0, kappa = (float(x) for x in scene.split(","))
+    except ValueError:
+        raise ParameterError([f"--from-chain = {text!r}: valid V0,KAPPA=FOLDER"]) from None
+    if (V0, kappa) not in SCENES:
+        valid = ", ".join(f"{v:g},{k:g}" for v, k in SCENES)
+        raise ParameterError([f"--from-chain scene = {scene}: valid {valid}"])
+    firsts = sorted(Path(folder).glob("seed*/reference/segment000.h5"))
+    if not firsts:
+        raise ParameterError(
+            [
+                f"--from-chain folder = {folder!r} holds no seedS/reference/segment000.h5: "
+                "valid a branched study's folder"
+            ]
+        )
+    found = read_run(firsts[0]).parameters["dt_factor"]
+    if found != dt_factor:
+        raise ParameterError(
+            [f"--from-chain: the chain's dt_factor = {found:g}, not --dt-factor {dt_factor:g}"]
+        )
+    return {(V0, kappa): Path(folder)}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=Path, default=Path("runs") / "md_statistics")
@@ -204,10 +239,10 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(markdown_table(scenes) if args.table else power_table(scenes))
         return 0
-    chains = {}
-    if args.from_chain:
-        scene, chain = args.from_chain.split("=", 1)
-        chains[tuple(float(x) for x in scene.split(","))] = Path(chain)
+    try:
+        chains = chain_scenes(args.from_chain, args.dt_factor) if args.from_chain else {}
+    except ParameterError as error:
+        parser.error(str(error))
     scenes = SCENES
     if args.scene:
         V0, kappa = (float(x) for x in args.scene.split(","))
@@ -227,13 +262,8 @@ def main(argv: list[str] | None = None) -> int:
             runs = md_runs(folder)
             rounds = len(list((folder / "seed1").glob("segment*.h5")))
             t_segment = runs[0].parameters["t_end"] / rounds  # the chain's segments
-            found = {name: runs[0].parameters[name] for name in settings}
-            if found["dt_factor"] != args.dt_factor:
-                parser.error(
-                    f"--from-chain: the chain's dt_factor = {found['dt_factor']:g}, "
-                    f"not --dt-factor {args.dt_factor:g}"
-                )
-            settings = {**found, "chain": str(chains[(V0, kappa)])}
+            settings = {name: runs[0].parameters[name] for name in settings}
+            settings["chain"] = str(chains[(V0, kappa)])
         else:
             runs, rounds = extend_until_slips(
                 spec, folder, args.slips, max_rounds=args.max_rounds, say=say
