@@ -49,7 +49,7 @@ from stickslip.campaigns.backend import as_finished
 from stickslip.campaigns.md_answers import DEFAULT_TOLERANCES
 from stickslip.core.runformat import Run
 from stickslip.core.validation import in_range, positive, raise_problems
-from stickslip.orchestrate.jobs import MDJob, complete_run, run_or_resume
+from stickslip.orchestrate.jobs import MDJob, complete_run, complete_runs, run_or_resume
 from stickslip.orchestrate.parameters import MDParameters
 
 BRANCHABLE = ("dt_factor", "kn")
@@ -225,28 +225,17 @@ def run_members(
     return done
 
 
-def _complete_runs(paths) -> list[Run]:
-    """The complete runs among ``paths``, in order, up to the first that is not."""
-    runs = []
-    for path in paths:
-        found = complete_run(path)
-        if found is None:
-            break
-        runs.append(found)
-    return runs
-
-
 def member_points(spec: BranchSpec, member: Path) -> tuple[list, dict]:
     """One member's branch points as (reference from the point, branch) runs for
     :func:`~stickslip.analysis.branched.pairs` (None where a side is missing), and the cost of
     each side: wall seconds per time unit over its complete runs, with the load average."""
     member = Path(member)
-    reference = _complete_runs(reference_path(member, k) for k in range(10_000))
+    reference = complete_runs(reference_path(member, k) for k in range(10_000))
     points = []
     branches: list[Run] = []
     for index in range(max(len(reference) - 1, 0)):
         after = reference[index + 1 : index + 2 + math.ceil(spec.horizon / spec.t_segment)]
-        parts = _complete_runs(
+        parts = complete_runs(
             branch_path(member, spec.branch_name, index, j) for j in range(spec.max_parts)
         )
         branches += parts

@@ -33,7 +33,7 @@ from stickslip.campaigns.backend import as_finished
 from stickslip.core.atomic import write_text_atomic
 from stickslip.core.runformat import Run
 from stickslip.core.validation import ParameterError, in_range, positive, raise_problems
-from stickslip.orchestrate.jobs import MDJob, complete_run, run_or_resume
+from stickslip.orchestrate.jobs import MDJob, complete_runs, go_on, saved_run
 from stickslip.orchestrate.parameters import MDParameters
 
 RECORD = "ensemble.json"
@@ -81,7 +81,8 @@ def run_member(spec: EnsembleSpec, folder: str, seed: int, segments: int, ranks:
     ran = 0
     for index in range(segments):
         path = segment_path(root, seed, index)
-        if complete_run(path) is not None:
+        found = saved_run(path)
+        if found is not None and found.complete:
             continue
         job = MDJob(out=str(path), np=ranks, cache=spec.cache)
         if index == 0:
@@ -89,7 +90,7 @@ def run_member(spec: EnsembleSpec, folder: str, seed: int, segments: int, ranks:
         else:
             before = segment_path(root, seed, index - 1)
             job = replace(job, from_state=str(before), parameters={"t_end": spec.t_segment})
-        run_or_resume(job, f"seed {seed}, segment {index}")
+        go_on(job, found, f"seed {seed}, segment {index}")
         ran += 1
     return ran
 
@@ -97,13 +98,8 @@ def run_member(spec: EnsembleSpec, folder: str, seed: int, segments: int, ranks:
 def member_runs(folder: Path, seed: int, limit: int | None = None) -> list[Run]:
     """The complete segments of member ``seed``, in order (stopping at the first gap, or
     after ``limit``)."""
-    runs = []
-    while limit is None or len(runs) < limit:
-        found = complete_run(segment_path(folder, seed, len(runs)))
-        if found is None:
-            break
-        runs.append(found)
-    return runs
+    count = 1_000_000 if limit is None else limit
+    return complete_runs(segment_path(folder, seed, i) for i in range(count))
 
 
 def completed_segments(folder: str | os.PathLike, seeds: tuple[int, ...]) -> int:

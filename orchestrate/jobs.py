@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -182,10 +182,26 @@ def complete_run(path: str | Path) -> Run | None:
     return found if found is not None and found.complete else None
 
 
+def complete_runs(paths: Iterable[str | Path]) -> list[Run]:
+    """The complete runs among ``paths``, in order, up to the first that is not."""
+    runs = []
+    for path in paths:
+        found = complete_run(path)
+        if found is None:
+            break
+        runs.append(found)
+    return runs
+
+
 def run_or_resume(job: MDJob, what: str = "") -> Run:
     """``job``'s run file: read when complete, resumed from its last checkpoint when stopped
     (so the same call again goes on where it stopped), else run (:func:`run_job`)."""
-    found = saved_run(job.out)
+    return go_on(job, saved_run(job.out), what)
+
+
+def go_on(job: MDJob, found: Run | None, what: str = "") -> Run:
+    """:func:`run_or_resume` for a caller that has read ``job``'s run file already
+    (``found``, :func:`saved_run`'s)."""
     if found is not None and found.complete:
         return found
     Path(job.out).parent.mkdir(parents=True, exist_ok=True)
